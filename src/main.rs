@@ -1,1 +1,228 @@
-fn main() {}
+//! `hh4b`: the command line over the framework and modules crates.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use hh4b_framework::executor::{RunOptions, run};
+use hh4b_framework::report::Table;
+use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Streaming event processing for the jet-free HH→4b analysis.
+#[derive(Parser)]
+#[command(name = "hh4b", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs a job config: source → paths → end paths, then prints the TrigReport and TimeReport.
+    Run {
+        /// The job config (TOML).
+        config: PathBuf,
+        /// Worker threads (overrides process.threads; 0 = one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Stop after this many events (overrides process.max_events).
+        #[arg(long)]
+        max_events: Option<u64>,
+        /// Override any config value: -s modules.cut.min=400 (repeatable).
+        #[arg(short = 's', long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+        /// Output directory (default out/<process name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress bar and no report tables (the JSON reports are still written).
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Checks a config without reading events: types, parameters, columns, paths, cycles.
+    Validate {
+        /// The job config (TOML).
+        config: PathBuf,
+        /// Override any config value (repeatable).
+        #[arg(short = 's', long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+    },
+    /// Lists module types; with TYPE, its parameters with type, default and doc.
+    Describe {
+        /// A module type name.
+        r#type: Option<String>,
+    },
+    /// Writes toy events of one process to a Parquet file.
+    Generate {
+        /// hh4b, h1h2, zz4b, zh4b, qcd or ttbar.
+        #[arg(long)]
+        process: String,
+        /// Number of events.
+        #[arg(short = 'n', long)]
+        events: u64,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output Parquet file.
+        #[arg(short = 'o', long)]
+        output: PathBuf,
+        /// Threads generating events (the file is the same for any number).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+}
+
+fn main() -> ExitCode {
+    match execute(Cli::parse().command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            match e.downcast_ref::<FrameworkError>() {
+                Some(FrameworkError::Config(errors)) => {
+                    eprintln!("error: the config has {} problem(s):", errors.len());
+                    for err in errors {
+                        eprintln!("  - {err}");
+                    }
+                }
+                _ => eprintln!("error: {e:#}"),
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn execute(command: Command) -> Result<()> {
+    match command {
+        Command::Run {
+            config,
+            threads,
+            max_events,
+            mut set,
+            out,
+            quiet,
+        } => {
+            set.extend(threads.map(|t| format!("process.threads={t}")));
+            set.extend(max_events.map(|m| format!("process.max_events={m}")));
+            let config = Config::load(&config, &set)?;
+            let out = out.unwrap_or_else(|| Path::new("out").join(&config.process.name));
+            run_job(config, out, quiet, false)
+        }
+        Command::Validate { config: path, set } => {
+            let config = Config::load(&path, &set)?;
+            let job = Job::build(config, &hh4b_modules::registry(), PathBuf::from("out"))?;
+            print_warnings(&job.warnings);
+            println!("{}: OK", path.display());
+            Ok(())
+        }
+        Command::Describe { r#type } => describe(r#type.as_deref()),
+        Command::Generate {
+            process,
+            events,
+            seed,
+            output,
+            threads,
+        } => generate(&process, events, seed, &output, threads),
+    }
+}
+
+fn print_warnings(warnings: &[String]) {
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<()> {
+    let job = Job::build(config, &hh4b_modules::registry(), out)?;
+    print_warnings(&job.warnings);
+    let summary = run(
+        job,
+        &RunOptions {
+            progress: !quiet,
+            no_report_files: one_off,
+        },
+    )?;
+    if one_off {
+        return Ok(());
+    }
+    if quiet {
+        println!(
+            "{} events, {:.0} events/s",
+            summary.trig.events_read, summary.time.events_per_second
+        );
+    } else {
+        println!("{}", summary.trig.render());
+        println!("{}", summary.time.render());
+    }
+    for f in &summary.files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+fn generate(process: &str, events: u64, seed: u64, output: &Path, threads: usize) -> Result<()> {
+    let dir = output
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let file = output
+        .file_name()
+        .context("-o needs a file name")?
+        .to_string_lossy();
+    let quote = |s: &str| toml::Value::String(s.to_string()).to_string();
+    let text = format!(
+        "[process]\nname = \"generate\"\nthreads = {threads}\n\
+         [source]\ntype = \"ToySource\"\nprocess = {}\nevents = {events}\nseed = {seed}\n\
+         [modules.write]\ntype = \"ParquetOutput\"\nfile = {}\n\
+         [endpaths]\nwrite = [\"write\"]\n",
+        quote(process),
+        quote(&file)
+    );
+    run_job(Config::from_toml_str(&text)?, dir.to_path_buf(), true, true)?;
+    println!("wrote {events} {process} events to {}", output.display());
+    Ok(())
+}
+
+fn describe(name: Option<&str>) -> Result<()> {
+    let registry = hh4b_modules::registry();
+    let Some(name) = name else {
+        let mut t = Table::new(&["type", "kind", "what it does"]);
+        for m in registry.types() {
+            t.row(vec![
+                m.name.to_string(),
+                m.kind.to_string(),
+                m.summary.to_string(),
+            ]);
+        }
+        print!("{}", t.render());
+        return Ok(());
+    };
+    let Some(m) = registry.get(name) else {
+        bail!("{}", registry.unknown_type_message(name))
+    };
+    println!("{} ({}): {}\n", m.name, m.kind, m.summary);
+    let mut t = Table::new(&["parameter", "type", "default", "doc"]);
+    for p in m.params() {
+        let default = if p.required {
+            "(required)".to_string()
+        } else {
+            p.default.unwrap_or_else(|| "none".into())
+        };
+        t.row(vec![p.name, p.type_desc, default, p.doc]);
+    }
+    if matches!(m.kind, ModuleKind::Analyzer | ModuleKind::Output) {
+        t.row(vec![
+            "select_events".into(),
+            "array of string".into(),
+            "[]".into(),
+            "Only events that passed any of these paths (all events if empty).".into(),
+        ]);
+    }
+    if m.kind == ModuleKind::Output {
+        t.row(vec![
+            "columns".into(),
+            "array of string".into(),
+            "all".into(),
+            "Columns to write: names or globs (part_*, ak4.*), in this order.".into(),
+        ]);
+    }
+    print!("{}", t.render());
+    Ok(())
+}

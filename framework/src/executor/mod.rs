@@ -1,0 +1,242 @@
+//! The streaming executor.
+//!
+//! A reader thread asks the source for batches and hands them to a bounded channel; N worker
+//! threads decode and process batches; the calling thread receives the processed batches,
+//! puts them back in input order, writes outputs and merges accumulators and counters.
+//! A fixed number of batches is in flight at any time, so memory does not grow with the
+//! input, and everything order-dependent happens in input order, so the outputs are the same
+//! for any number of threads.
+
+mod batch;
+mod collect;
+mod stats;
+
+use crate::atomic_file::write_atomic;
+use crate::batch::EventBatch;
+use crate::error::{FrameworkError, ModuleError};
+use crate::job::{EndKind, Job, Schedule};
+use crate::module::{PendingBatch, Source};
+use crate::report::{TimeReport, TrigReport};
+use batch::{BatchRun, Processed};
+use collect::Collector;
+use crossbeam_channel::{Receiver, Sender, bounded, unbounded};
+use stats::Timing;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// How to run a job.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Show a progress bar (only honoured on a terminal).
+    pub progress: bool,
+    /// Do not write `trig_report.json` and `time_report.json` (for one-off jobs such as
+    /// `hh4b generate`).
+    pub no_report_files: bool,
+}
+
+/// What a finished job leaves behind.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// The cut-flow.
+    pub trig: TrigReport,
+    /// The timing.
+    pub time: TimeReport,
+    /// Every file written: outputs, analyzer results and the two reports.
+    pub files: Vec<PathBuf>,
+}
+
+/// A batch on its way from the reader to a worker.
+struct Work {
+    index: u64,
+    first_event: u64,
+    pending: PendingBatch,
+    /// Time the reader spent on it.
+    read: std::time::Duration,
+}
+
+type Done = (u64, Result<Processed, FrameworkError>);
+
+/// Runs a job to the end; on failure, outputs are removed and the first error is returned.
+pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError> {
+    let Job { schedule, source, mut outputs, out_dir, .. } = job;
+    let threads = match schedule.process.threads {
+        0 => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        n => n,
+    };
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| FrameworkError::Io(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    for m in &schedule.end_modules {
+        if let EndKind::Output(i, schema) = &m.kind {
+            if let Err(e) = outputs[*i].open(schema.clone()) {
+                outputs.iter_mut().for_each(|o| o.abort());
+                return Err(FrameworkError::Module { label: m.label.clone(), type_name: m.type_name.clone(), event: None, source: e });
+            }
+        }
+    }
+    let total = match (source.total_events(), schedule.process.max_events) {
+        (Some(t), Some(m)) => Some(t.min(m)),
+        (t, m) => t.or(m),
+    };
+    let progress = crate::progress::Progress::new(options.progress, total);
+    let start = Instant::now();
+    let mut collector = Collector::new(&schedule);
+    let result = stream(&schedule, source, threads, &mut collector, &mut outputs, &progress);
+    progress.finish();
+    let wall = start.elapsed().as_secs_f64();
+    if let Err(e) = result {
+        outputs.iter_mut().for_each(|o| o.abort());
+        return Err(e);
+    }
+    let mut files = Vec::new();
+    for m in &schedule.end_modules {
+        if let EndKind::Output(i, _) = &m.kind {
+            let written = outputs[*i].commit().map_err(|e| FrameworkError::Module { label: m.label.clone(), type_name: m.type_name.clone(), event: None, source: e })?;
+            files.extend(written);
+        }
+    }
+    files.extend(collector.finish_analyzers(&schedule)?);
+    let (trig, time) = collector.reports(&schedule, wall, threads);
+    if options.no_report_files {
+        return Ok(RunSummary { trig, time, files });
+    }
+    for (name, json) in [
+        ("trig_report.json", serde_json::to_vec_pretty(&trig)),
+        ("time_report.json", serde_json::to_vec_pretty(&time)),
+    ] {
+        let json = json.map_err(|e| FrameworkError::Io(e.to_string()))?;
+        let path = out_dir.join(name);
+        files.push(write_atomic(&path, &json).map_err(|e| FrameworkError::Io(format!("cannot write {}: {e}", path.display())))?);
+    }
+    Ok(RunSummary { trig, time, files })
+}
+
+/// The event loop: reader, workers and the in-order stage.
+fn stream(
+    schedule: &Schedule,
+    source: Box<dyn Source>,
+    threads: usize,
+    collector: &mut Collector,
+    outputs: &mut [Box<dyn crate::module::Output>],
+    progress: &crate::progress::Progress,
+) -> Result<(), FrameworkError> {
+    let in_flight = 2 * threads + 2;
+    let cancel = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let (work_tx, work_rx) = bounded::<Work>(in_flight);
+        let (done_tx, done_rx) = unbounded::<Done>();
+        let (token_tx, token_rx) = bounded::<()>(in_flight);
+        for _ in 0..in_flight {
+            let _ = token_tx.send(());
+        }
+        let reader_done = done_tx.clone();
+        let cancel = &cancel;
+        scope.spawn(move || read(schedule, source, work_tx, token_rx, reader_done, cancel));
+        for _ in 0..threads {
+            let rx = work_rx.clone();
+            let tx = done_tx.clone();
+            scope.spawn(move || {
+                for work in rx {
+                    let index = work.index;
+                    let result = process(schedule, work);
+                    if tx.send((index, result)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(work_rx);
+        drop(done_tx);
+        let mut waiting: BTreeMap<u64, Result<Processed, FrameworkError>> = BTreeMap::new();
+        let mut next = 0u64;
+        let mut outcome = Ok(());
+        'receive: for (index, result) in done_rx.iter() {
+            waiting.insert(index, result);
+            while let Some(result) = waiting.remove(&next) {
+                next += 1;
+                let _ = token_tx.send(());
+                let absorbed = result.and_then(|p| collector.absorb(schedule, p, outputs));
+                match absorbed {
+                    Ok(events) => progress.advance(events),
+                    Err(e) => {
+                        outcome = Err(e);
+                        break 'receive;
+                    }
+                }
+            }
+        }
+        cancel.store(true, Ordering::Relaxed);
+        drop(token_tx);
+        drop(done_rx);
+        outcome
+    })
+}
+
+/// The reader thread: asks the source for batches while tokens allow.
+fn read(schedule: &Schedule, mut source: Box<dyn Source>, work: Sender<Work>, tokens: Receiver<()>, done: Sender<Done>, cancel: &AtomicBool) {
+    let batch_size = schedule.process.batch_size;
+    let mut remaining = schedule.process.max_events.unwrap_or(u64::MAX);
+    let mut index = 0u64;
+    let mut first_event = 0u64;
+    while remaining > 0 && !cancel.load(Ordering::Relaxed) {
+        if tokens.recv().is_err() {
+            return;
+        }
+        let want = (batch_size as u64).min(remaining) as usize;
+        let start = Instant::now();
+        let pending = match source.next_batch(want) {
+            Ok(Some(p)) => p,
+            Ok(None) => return,
+            Err(e) => {
+                let _ = done.send((index, Err(FrameworkError::Source { type_name: schedule.source_label.clone(), source: e })));
+                return;
+            }
+        };
+        let rows = pending.rows() as u64;
+        if rows == 0 || rows > want as u64 {
+            let e = ModuleError::batch(format!("announced a batch of {rows} events when {want} were asked for"));
+            let _ = done.send((index, Err(FrameworkError::Source { type_name: schedule.source_label.clone(), source: e })));
+            return;
+        }
+        let read = start.elapsed();
+        if work.send(Work { index, first_event, pending, read }).is_err() {
+            return;
+        }
+        index += 1;
+        first_event += rows;
+        remaining -= rows;
+    }
+}
+
+/// A worker's share: decode the batch, check it, run the paths.
+fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError> {
+    let source_error = |e: ModuleError| FrameworkError::Source { type_name: schedule.source_label.clone(), source: e };
+    let start = Instant::now();
+    let record_batch = work.pending.materialize().map_err(source_error)?;
+    check_schema(&schedule.source_schema, &record_batch).map_err(source_error)?;
+    let mut timing = Timing::default();
+    timing.record(work.read + start.elapsed(), record_batch.num_rows());
+    let batch = EventBatch::from_record_batch(&record_batch);
+    BatchRun::new(schedule, batch, work.first_event, timing).run()
+}
+
+/// A batch must have the columns the source announced, with the same types.
+fn check_schema(expected: &arrow::datatypes::Schema, batch: &arrow::array::RecordBatch) -> Result<(), ModuleError> {
+    let found = batch.schema();
+    if found.fields().len() != expected.fields().len() {
+        return Err(ModuleError::batch(format!("delivered {} columns where {} were announced", found.fields().len(), expected.fields().len())));
+    }
+    for (e, f) in expected.fields().iter().zip(found.fields()) {
+        if e.name() != f.name() || e.data_type() != f.data_type() {
+            return Err(ModuleError::batch(format!(
+                "delivered column '{}' ({}) where '{}' ({}) was announced",
+                f.name(),
+                crate::column::type_name(f.data_type()),
+                e.name(),
+                crate::column::type_name(e.data_type())
+            )));
+        }
+    }
+    Ok(())
+}

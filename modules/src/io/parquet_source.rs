@@ -1,0 +1,249 @@
+//! `ParquetSource`: events from Parquet files, streamed row group by row group.
+//!
+//! Footers are read when the job is built (so a truncated file, a missing column or files
+//! with different schemas are reported before the first event). Each batch is a slice of one
+//! row group, decoded by whichever worker picks it up, so decoding runs on all threads.
+
+use hh4b_framework::arrow::array::RecordBatch;
+use hh4b_framework::arrow::datatypes::{Schema, SchemaRef};
+use hh4b_framework::error::did_you_mean;
+use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::{
+    ArrowReaderMetadata, ArrowReaderOptions, ParquetRecordBatchReaderBuilder, RowSelection,
+    RowSelector,
+};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Parameters of [`ParquetSource`].
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ParquetSourceParams {
+    /// Input files or glob patterns, read in the order given (the matches of a glob sorted by name).
+    pub files: Vec<String>,
+    /// Columns to read; all when omitted.
+    #[serde(default)]
+    pub columns: Option<Vec<String>>,
+}
+
+/// One opened input file.
+struct InputFile {
+    path: PathBuf,
+    metadata: ArrowReaderMetadata,
+    projection: ProjectionMask,
+}
+
+/// Reads events from Parquet files in order.
+pub struct ParquetSource {
+    files: Vec<Arc<InputFile>>,
+    schema: SchemaRef,
+    total: u64,
+    /// Position: file, row group, first row not yet handed out.
+    file: usize,
+    row_group: usize,
+    offset: usize,
+}
+
+impl Configurable for ParquetSource {
+    const TYPE: &'static str = "ParquetSource";
+    const SUMMARY: &'static str =
+        "Reads events from Parquet files in order, streaming row group by row group";
+    type Params = ParquetSourceParams;
+
+    fn build(p: ParquetSourceParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
+        let paths = expand(&p.files)?;
+        let mut files: Vec<Arc<InputFile>> = Vec::new();
+        let mut schema: Option<SchemaRef> = None;
+        for path in paths {
+            let (file, file_schema) = open(path, p.columns.as_deref())?;
+            match &schema {
+                None => schema = Some(file_schema),
+                Some(first) => check_same(first, &file_schema, &file.path, &files[0])?,
+            }
+            files.push(Arc::new(file));
+        }
+        let schema = schema.ok_or_else(|| ModuleError::batch("no input files"))?;
+        let total = files
+            .iter()
+            .map(|f| f.metadata.metadata().file_metadata().num_rows() as u64)
+            .sum();
+        Ok(ParquetSource {
+            files,
+            schema,
+            total,
+            file: 0,
+            row_group: 0,
+            offset: 0,
+        })
+    }
+}
+
+fn expand(patterns: &[String]) -> Result<Vec<PathBuf>, ModuleError> {
+    let mut out = Vec::new();
+    for p in patterns {
+        if !p.contains(['*', '?', '[']) {
+            out.push(PathBuf::from(p));
+            continue;
+        }
+        let mut matches: Vec<PathBuf> = glob::glob(p)
+            .map_err(|e| ModuleError::batch(format!("bad file pattern '{p}': {e}")))?
+            .filter_map(Result::ok)
+            .collect();
+        if matches.is_empty() {
+            return Err(ModuleError::batch(format!("no file matches '{p}'")));
+        }
+        matches.sort();
+        out.extend(matches);
+    }
+    Ok(out)
+}
+
+fn open(path: PathBuf, columns: Option<&[String]>) -> Result<(InputFile, SchemaRef), ModuleError> {
+    let name = path.display().to_string();
+    let file =
+        File::open(&path).map_err(|e| ModuleError::batch(format!("cannot open {name}: {e}")))?;
+    let metadata = ArrowReaderMetadata::load(&file, ArrowReaderOptions::new())
+        .map_err(|e| ModuleError::batch(format!("{name} is not a readable Parquet file: {e}")))?;
+    let full = metadata.schema().clone();
+    let indices: Vec<usize> = match columns {
+        None => (0..full.fields().len()).collect(),
+        Some(names) => {
+            let mut idx = Vec::new();
+            for c in names {
+                match full.index_of(c) {
+                    Ok(i) => idx.push(i),
+                    Err(_) => {
+                        return Err(ModuleError::batch(format!(
+                            "{name} has no column '{c}'{}",
+                            did_you_mean(c, full.fields().iter().map(|f| f.name().as_str()))
+                        )));
+                    }
+                }
+            }
+            idx.sort_unstable();
+            idx
+        }
+    };
+    let projection = ProjectionMask::roots(metadata.parquet_schema(), indices.iter().copied());
+    let schema = Arc::new(Schema::new(
+        indices
+            .iter()
+            .map(|&i| full.field(i).clone())
+            .collect::<Vec<_>>(),
+    ));
+    Ok((
+        InputFile {
+            path,
+            metadata,
+            projection,
+        },
+        schema,
+    ))
+}
+
+fn check_same(
+    first: &Schema,
+    other: &Schema,
+    path: &std::path::Path,
+    first_file: &InputFile,
+) -> Result<(), ModuleError> {
+    for f in first.fields() {
+        match other.field_with_name(f.name()) {
+            Err(_) => {
+                return Err(ModuleError::batch(format!(
+                    "{} has no column '{}', which {} has",
+                    path.display(),
+                    f.name(),
+                    first_file.path.display()
+                )));
+            }
+            Ok(o) if o.data_type() != f.data_type() => {
+                return Err(ModuleError::batch(format!(
+                    "{}: column '{}' is {}, but {} in {}",
+                    path.display(),
+                    f.name(),
+                    hh4b_framework::column::type_name(o.data_type()),
+                    hh4b_framework::column::type_name(f.data_type()),
+                    first_file.path.display()
+                )));
+            }
+            Ok(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// Decodes rows `offset .. offset + rows` of one row group.
+fn decode(
+    file: &InputFile,
+    row_group: usize,
+    offset: usize,
+    rows: usize,
+) -> Result<RecordBatch, ModuleError> {
+    let name = file.path.display();
+    let fail = |e: &dyn std::fmt::Display| {
+        ModuleError::batch(format!("{name}, row group {row_group}: {e}"))
+    };
+    let handle = File::open(&file.path).map_err(|e| fail(&e))?;
+    let selection = RowSelection::from(vec![RowSelector::skip(offset), RowSelector::select(rows)]);
+    let reader = ParquetRecordBatchReaderBuilder::new_with_metadata(handle, file.metadata.clone())
+        .with_projection(file.projection.clone())
+        .with_row_groups(vec![row_group])
+        .with_row_selection(selection)
+        .with_batch_size(rows)
+        .build()
+        .map_err(|e| fail(&e))?;
+    let mut batches = reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| fail(&e))?;
+    if batches.len() == 1 {
+        if let Some(batch) = batches.pop() {
+            return Ok(batch);
+        }
+    }
+    let schema = batches
+        .first()
+        .map(|b| b.schema())
+        .ok_or_else(|| fail(&"no rows decoded"))?;
+    hh4b_framework::arrow::compute::concat_batches(&schema, &batches).map_err(|e| fail(&e))
+}
+
+impl Source for ParquetSource {
+    fn schema(&self) -> SchemaRef {
+        self.schema.clone()
+    }
+
+    fn total_events(&self) -> Option<u64> {
+        Some(self.total)
+    }
+
+    fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
+        loop {
+            let Some(file) = self.files.get(self.file) else {
+                return Ok(None);
+            };
+            let groups = file.metadata.metadata().row_groups();
+            let Some(group) = groups.get(self.row_group) else {
+                self.file += 1;
+                self.row_group = 0;
+                continue;
+            };
+            let left = group.num_rows() as usize - self.offset;
+            if left == 0 {
+                self.row_group += 1;
+                self.offset = 0;
+                continue;
+            }
+            let rows = left.min(max_rows);
+            let (file, rg, offset) = (file.clone(), self.row_group, self.offset);
+            self.offset += rows;
+            return Ok(Some(PendingBatch::deferred(rows, move || {
+                decode(&file, rg, offset, rows)
+            })));
+        }
+    }
+}
