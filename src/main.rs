@@ -76,7 +76,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             match e.downcast_ref::<FrameworkError>() {
-                Some(FrameworkError::Config(errors)) => {
+                Some(FrameworkError::Config(errors)) if errors.len() > 1 => {
                     eprintln!("error: the config has {} problem(s):", errors.len());
                     for err in errors {
                         eprintln!("  - {err}");

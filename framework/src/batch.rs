@@ -3,7 +3,9 @@
 use crate::column::type_name;
 use crate::error::ColumnError;
 use crate::jagged::Jagged;
-use arrow::array::{Array, ArrayRef, ArrowPrimitiveType, BooleanArray, PrimitiveArray, RecordBatch};
+use arrow::array::{
+    Array, ArrayRef, ArrowPrimitiveType, BooleanArray, PrimitiveArray, RecordBatch,
+};
 use arrow::datatypes::{DataType, Field, FieldRef, Float64Type, Schema};
 use std::sync::Arc;
 
@@ -97,7 +99,10 @@ impl EventBatch {
     }
 
     /// The values of a primitive column; nulls are an error since they carry no value.
-    pub fn primitive<P: ArrowPrimitiveType>(&self, name: &str) -> Result<&[P::Native], ColumnError> {
+    pub fn primitive<P: ArrowPrimitiveType>(
+        &self,
+        name: &str,
+    ) -> Result<&[P::Native], ColumnError> {
         let array = self.primitive_array::<P>(name)?;
         if array.null_count() > 0 {
             return Err(ColumnError::NullValues(name.to_string()));
@@ -127,7 +132,10 @@ impl EventBatch {
     }
 
     /// A jagged `List<P>` column, read without copying.
-    pub fn jagged<P: ArrowPrimitiveType>(&self, name: &str) -> Result<Jagged<'_, P::Native>, ColumnError> {
+    pub fn jagged<P: ArrowPrimitiveType>(
+        &self,
+        name: &str,
+    ) -> Result<Jagged<'_, P::Native>, ColumnError> {
         Jagged::new::<P>(name, self.column(name)?.as_ref())
     }
 
@@ -147,7 +155,10 @@ impl EventBatch {
     }
 
     /// A batch holding only the named columns (no copy).
-    pub fn select<'a>(&self, names: impl IntoIterator<Item = &'a str>) -> Result<EventBatch, ColumnError> {
+    pub fn select<'a>(
+        &self,
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> Result<EventBatch, ColumnError> {
         let mut out = EventBatch::with_rows(self.num_rows);
         for name in names {
             let i = self
@@ -191,9 +202,12 @@ mod tests {
     #[test]
     fn insert_checks_length_and_reads_typed() {
         let mut b = EventBatch::with_rows(2);
-        b.insert("x", Arc::new(Float32Array::from(vec![1.0, 2.0]))).unwrap();
+        b.insert("x", Arc::new(Float32Array::from(vec![1.0, 2.0])))
+            .unwrap();
         assert_eq!(b.primitive::<Float32Type>("x").unwrap(), &[1.0, 2.0]);
-        let err = b.insert("y", Arc::new(Int64Array::from(vec![1]))).unwrap_err();
+        let err = b
+            .insert("y", Arc::new(Int64Array::from(vec![1])))
+            .unwrap_err();
         assert_eq!(err.to_string(), "column 'y' has 1 rows, the batch has 2");
         assert!(matches!(
             b.primitive::<Int64Type>("x"),
@@ -206,9 +220,13 @@ mod tests {
     #[test]
     fn filter_and_select() {
         let mut b = EventBatch::with_rows(3);
-        b.insert("x", Arc::new(Float32Array::from(vec![1.0, 2.0, 3.0]))).unwrap();
-        b.insert("y", Arc::new(Int64Array::from(vec![4, 5, 6]))).unwrap();
-        let f = b.filter(&BooleanArray::from(vec![true, false, true])).unwrap();
+        b.insert("x", Arc::new(Float32Array::from(vec![1.0, 2.0, 3.0])))
+            .unwrap();
+        b.insert("y", Arc::new(Int64Array::from(vec![4, 5, 6])))
+            .unwrap();
+        let f = b
+            .filter(&BooleanArray::from(vec![true, false, true]))
+            .unwrap();
         assert_eq!(f.num_rows(), 2);
         assert_eq!(f.primitive::<Int64Type>("y").unwrap(), &[4, 6]);
         let s = b.select(["y"]).unwrap();

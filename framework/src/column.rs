@@ -134,7 +134,9 @@ pub fn type_name(dt: &DataType) -> String {
     match dt {
         DataType::List(f) => format!("List<{}>", type_name(f.data_type())),
         DataType::LargeList(f) => format!("LargeList<{}>", type_name(f.data_type())),
-        DataType::FixedSizeList(f, n) => format!("FixedSizeList<{}, {n}>", type_name(f.data_type())),
+        DataType::FixedSizeList(f, n) => {
+            format!("FixedSizeList<{}, {n}>", type_name(f.data_type()))
+        }
         other => format!("{other}"),
     }
 }

@@ -89,7 +89,10 @@ impl ModuleConfig {
             })),
         };
         match errors.is_empty() {
-            true => Ok(EndModuleKeys { select_events, columns }),
+            true => Ok(EndModuleKeys {
+                select_events,
+                columns,
+            }),
             false => Err(errors),
         }
     }
@@ -130,8 +133,9 @@ impl Config {
         let place = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| config_error(&place, format!("cannot read: {e}")))?;
-        let mut doc: toml::Table = toml::from_str(&text)
-            .map_err(|e| config_error(&place, format!("not valid TOML: {}", e.to_string().trim())))?;
+        let mut doc: toml::Table = toml::from_str(&text).map_err(|e| {
+            config_error(&place, format!("not valid TOML: {}", e.to_string().trim()))
+        })?;
         for o in overrides {
             apply_override(&mut doc, o).map_err(|m| config_error(&format!("-s {o}"), m))?;
         }
@@ -140,8 +144,12 @@ impl Config {
 
     /// Reads a config from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Config, FrameworkError> {
-        let doc: toml::Table = toml::from_str(text)
-            .map_err(|e| config_error("config", format!("not valid TOML: {}", e.to_string().trim())))?;
+        let doc: toml::Table = toml::from_str(text).map_err(|e| {
+            config_error(
+                "config",
+                format!("not valid TOML: {}", e.to_string().trim()),
+            )
+        })?;
         Config::from_table(doc)
     }
 
@@ -165,14 +173,20 @@ impl Config {
                 }
             },
             _ => {
-                errors.push(ConfigError::new("config", "missing [process] table (name = \"...\")"));
+                errors.push(ConfigError::new(
+                    "config",
+                    "missing [process] table (name = \"...\")",
+                ));
                 None
             }
         };
         let source = match doc.remove("source") {
             Some(toml::Value::Table(t)) => module_config("source", t, &mut errors),
             _ => {
-                errors.push(ConfigError::new("config", "missing [source] table (type = \"...\")"));
+                errors.push(ConfigError::new(
+                    "config",
+                    "missing [source] table (type = \"...\")",
+                ));
                 None
             }
         };
@@ -224,7 +238,11 @@ fn check_label(label: &str) -> Result<(), String> {
     Ok(())
 }
 
-fn module_config(label: &str, mut t: toml::Table, errors: &mut Vec<ConfigError>) -> Option<ModuleConfig> {
+fn module_config(
+    label: &str,
+    mut t: toml::Table,
+    errors: &mut Vec<ConfigError>,
+) -> Option<ModuleConfig> {
     let place = format!("module '{label}'");
     let type_name = match t.remove("type") {
         Some(toml::Value::String(s)) => s,
@@ -253,8 +271,14 @@ fn string_list(v: toml::Value) -> Option<Vec<String>> {
     }
 }
 
-fn path_list(section: &str, value: Option<toml::Value>, errors: &mut Vec<ConfigError>) -> Vec<PathConfig> {
-    let Some(value) = value else { return Vec::new() };
+fn path_list(
+    section: &str,
+    value: Option<toml::Value>,
+    errors: &mut Vec<ConfigError>,
+) -> Vec<PathConfig> {
+    let Some(value) = value else {
+        return Vec::new();
+    };
     let toml::Value::Table(t) = value else {
         errors.push(ConfigError::new(
             format!("[{section}]"),
@@ -328,7 +352,13 @@ mod tests {
         assert_eq!(c.process.threads, 2);
         assert_eq!(c.process.batch_size, 1024);
         assert_eq!(c.process.on_error, OnError::Fail);
-        assert_eq!(c.modules.iter().map(|m| m.label.as_str()).collect::<Vec<_>>(), ["b", "a"]);
+        assert_eq!(
+            c.modules
+                .iter()
+                .map(|m| m.label.as_str())
+                .collect::<Vec<_>>(),
+            ["b", "a"]
+        );
         assert!(!c.modules[1].params.contains_key("type"));
         let mut out = c.modules[1].clone();
         let keys = out.take_end_module_keys(true).unwrap();
@@ -349,8 +379,14 @@ mod tests {
             panic!()
         };
         let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
-        assert!(text.contains(&"config: unknown section 'sourc' (did you mean 'source'?)".into()), "{text:?}");
-        assert!(text.iter().any(|t| t.contains("unknown parameter 'nam' (did you mean 'name'?)")));
+        assert!(
+            text.contains(&"config: unknown section 'sourc' (did you mean 'source'?)".into()),
+            "{text:?}"
+        );
+        assert!(
+            text.iter()
+                .any(|t| t.contains("unknown parameter 'nam' (did you mean 'name'?)"))
+        );
         assert!(text.iter().any(|t| t.contains("'path' is reserved")));
         assert!(text.iter().any(|t| t.contains("missing [source]")));
     }

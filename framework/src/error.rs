@@ -164,7 +164,10 @@ mod tests {
     fn suggests_close_names_only() {
         assert_eq!(nearest("radus", ["radius", "pt_min"]), Some("radius"));
         assert_eq!(nearest("zzz", ["radius", "pt_min"]), None);
-        assert_eq!(did_you_mean("thresold", ["threshold"]), " (did you mean 'threshold'?)");
+        assert_eq!(
+            did_you_mean("thresold", ["threshold"]),
+            " (did you mean 'threshold'?)"
+        );
     }
 
     #[test]
@@ -175,6 +178,9 @@ mod tests {
             event: Some(42),
             source: ModuleError::event(3, "column 'x' is NaN"),
         };
-        assert_eq!(e.to_string(), "module 'cut' (Cut), event 42: column 'x' is NaN");
+        assert_eq!(
+            e.to_string(),
+            "module 'cut' (Cut), event 42: column 'x' is NaN"
+        );
     }
 }

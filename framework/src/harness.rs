@@ -14,7 +14,9 @@ use crate::column::same_shape;
 use crate::error::ModuleError;
 use crate::jagged::JaggedBuilder;
 use crate::module::{Analyzer, BuildContext, Configurable, Filter, Producer};
-use arrow::array::{Array, ArrayRef, Float32Array, Float64Array, Int32Array, Int64Array, StringArray};
+use arrow::array::{
+    Array, ArrayRef, Float32Array, Float64Array, Int32Array, Int64Array, StringArray,
+};
 use arrow::datatypes::{Float32Type, Int32Type};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -28,7 +30,9 @@ pub struct BatchBuilder {
 impl BatchBuilder {
     /// A batch of `rows` events.
     pub fn new(rows: usize) -> Self {
-        BatchBuilder { batch: EventBatch::with_rows(rows) }
+        BatchBuilder {
+            batch: EventBatch::with_rows(rows),
+        }
     }
 
     /// Adds any column; panics if its length is wrong (this is test code).
@@ -86,7 +90,11 @@ impl BatchBuilder {
 
 /// A build context for tests: label `test`, outputs in `out_dir`.
 pub fn context(out_dir: impl Into<PathBuf>) -> BuildContext {
-    BuildContext { label: "test".into(), out_dir: out_dir.into(), batch_size: 1024 }
+    BuildContext {
+        label: "test".into(),
+        out_dir: out_dir.into(),
+        batch_size: 1024,
+    }
 }
 
 /// Builds a module from TOML parameter text exactly as a config would (unknown keys and
@@ -105,24 +113,40 @@ pub fn configure_in<T: Configurable>(params: &str, ctx: &BuildContext) -> Result
 /// Runs a producer on `events` as the framework would (only its consumed columns visible)
 /// and returns its products as a batch with columns `label.name`, checked against its
 /// declarations.
-pub fn produce(producer: &dyn Producer, label: &str, events: &EventBatch) -> Result<EventBatch, ModuleError> {
+pub fn produce(
+    producer: &dyn Producer,
+    label: &str,
+    events: &EventBatch,
+) -> Result<EventBatch, ModuleError> {
     let consumed = producer.consumes();
     let view = events.select(consumed.iter().map(|c| c.name.as_str()))?;
     for c in &consumed {
         let dt = view.column(&c.name)?.data_type().clone();
         if !c.ty.accepts(&dt) {
-            return Err(ModuleError::batch(format!("harness: column '{}' is {dt}, module expects {}", c.name, c.ty)));
+            return Err(ModuleError::batch(format!(
+                "harness: column '{}' is {dt}, module expects {}",
+                c.name, c.ty
+            )));
         }
     }
     let arrays = producer.produce(&view)?;
     let specs = producer.produces();
     if arrays.len() != specs.len() {
-        return Err(ModuleError::batch(format!("returned {} products, declared {}", arrays.len(), specs.len())));
+        return Err(ModuleError::batch(format!(
+            "returned {} products, declared {}",
+            arrays.len(),
+            specs.len()
+        )));
     }
     let mut out = EventBatch::with_rows(events.num_rows());
     for (spec, array) in specs.iter().zip(arrays) {
         if !same_shape(array.data_type(), &spec.data_type) {
-            return Err(ModuleError::batch(format!("product '{}' is {}, declared {}", spec.name, array.data_type(), spec.data_type)));
+            return Err(ModuleError::batch(format!(
+                "product '{}' is {}, declared {}",
+                spec.name,
+                array.data_type(),
+                spec.data_type
+            )));
         }
         out.insert(&format!("{label}.{}", spec.name), array)?;
     }
@@ -134,7 +158,11 @@ pub fn filter(filter: &dyn Filter, events: &EventBatch) -> Result<Vec<bool>, Mod
     let view = events.select(filter.consumes().iter().map(|c| c.name.as_str()))?;
     let d = filter.filter(&view)?;
     if d.len() != events.num_rows() {
-        return Err(ModuleError::batch(format!("returned {} decisions for {} events", d.len(), events.num_rows())));
+        return Err(ModuleError::batch(format!(
+            "returned {} decisions for {} events",
+            d.len(),
+            events.num_rows()
+        )));
     }
     Ok((0..d.len()).map(|i| d.is_valid(i) && d.value(i)).collect())
 }
@@ -151,5 +179,3 @@ pub fn analyze<A: Analyzer>(analyzer: &A, batches: &[EventBatch]) -> Result<A::A
     }
     Ok(total)
 }
-
-

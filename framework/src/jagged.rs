@@ -27,7 +27,10 @@ impl<'a, T: arrow::datatypes::ArrowNativeType> Jagged<'a, T> {
             expected: format!("List<{}>", P::DATA_TYPE),
             found: crate::column::type_name(array.data_type()),
         };
-        let list = array.as_any().downcast_ref::<ListArray>().ok_or_else(wrong)?;
+        let list = array
+            .as_any()
+            .downcast_ref::<ListArray>()
+            .ok_or_else(wrong)?;
         let values = list
             .values()
             .as_any()

@@ -97,7 +97,11 @@ struct Defined {
 
 impl Job {
     /// Builds every module of `config` and checks that they fit together.
-    pub fn build(config: Config, registry: &Registry, out_dir: PathBuf) -> Result<Job, FrameworkError> {
+    pub fn build(
+        config: Config,
+        registry: &Registry,
+        out_dir: PathBuf,
+    ) -> Result<Job, FrameworkError> {
         let mut errors: Vec<ConfigError> = Vec::new();
         let ctx = |label: &str| BuildContext {
             label: label.to_string(),
@@ -105,17 +109,26 @@ impl Job {
             batch_size: config.process.batch_size,
         };
         if config.process.batch_size == 0 {
-            errors.push(ConfigError::new("[process]", "batch_size must be at least 1"));
+            errors.push(ConfigError::new(
+                "[process]",
+                "batch_size must be at least 1",
+            ));
         }
 
         let source_place = format!("source ({})", config.source.type_name);
         let source = match registry.get(&config.source.type_name) {
             None => {
-                errors.push(ConfigError::new(&source_place, registry.unknown_type_message(&config.source.type_name)));
+                errors.push(ConfigError::new(
+                    &source_place,
+                    registry.unknown_type_message(&config.source.type_name),
+                ));
                 None
             }
             Some(t) if t.kind != ModuleKind::Source => {
-                errors.push(ConfigError::new(&source_place, format!("is a {}, not a source", t.kind)));
+                errors.push(ConfigError::new(
+                    &source_place,
+                    format!("is a {}, not a source", t.kind),
+                ));
                 None
             }
             Some(t) => match t.build(&config.source.params, &ctx("source")) {
@@ -133,7 +146,10 @@ impl Job {
         for m in &config.modules {
             let place = format!("module '{}' ({})", m.label, m.type_name);
             let Some(t) = registry.get(&m.type_name) else {
-                errors.push(ConfigError::new(&place, registry.unknown_type_message(&m.type_name)));
+                errors.push(ConfigError::new(
+                    &place,
+                    registry.unknown_type_message(&m.type_name),
+                ));
                 continue;
             };
             if t.kind == ModuleKind::Source {
@@ -153,8 +169,14 @@ impl Job {
                 }
             }
             match t.build(&m.params, &ctx(&m.label)) {
-                Ok(built) => defined.push(Defined { config: m, kind: t.kind, built }),
-                Err(msgs) => errors.extend(msgs.into_iter().map(|msg| ConfigError::new(&place, msg))),
+                Ok(built) => defined.push(Defined {
+                    config: m,
+                    kind: t.kind,
+                    built,
+                }),
+                Err(msgs) => {
+                    errors.extend(msgs.into_iter().map(|msg| ConfigError::new(&place, msg)))
+                }
             }
         }
 
@@ -183,7 +205,9 @@ impl Job {
             let idx = nodes.len();
             let products: Vec<(String, DataType)> = products
                 .into_iter()
-                .map(|ProductSpec { name, data_type }| (format!("{}.{name}", d.config.label), data_type))
+                .map(|ProductSpec { name, data_type }| {
+                    (format!("{}.{name}", d.config.label), data_type)
+                })
                 .collect();
             for (name, dt) in &products {
                 producer_of.insert(name.clone(), idx);
@@ -198,15 +222,29 @@ impl Job {
                 products,
                 deps: Vec::new(),
             });
-            node_consumes.push((format!("module '{}' ({})", d.config.label, d.config.type_name), consumes));
+            node_consumes.push((
+                format!("module '{}' ({})", d.config.label, d.config.type_name),
+                consumes,
+            ));
         }
         // Checked once all products are known: a module may read a product of one declared later.
+        // Without the source's columns, every check of a consumed column would be noise.
+        let mut column_errors = Vec::new();
         for (node, (place, consumes)) in nodes.iter_mut().zip(&node_consumes) {
-            node.deps = check_consumes(place, consumes, &available, &producer_of, &mut errors);
+            node.deps = check_consumes(
+                place,
+                consumes,
+                &available,
+                &producer_of,
+                &mut column_errors,
+            );
         }
 
         let path_names: Vec<String> = config.paths.iter().map(|p| p.name.clone()).collect();
-        let end_labels: HashMap<&str, ModuleKind> = end_defs.iter().map(|d| (d.config.label.as_str(), d.kind)).collect();
+        let end_labels: HashMap<&str, ModuleKind> = end_defs
+            .iter()
+            .map(|d| (d.config.label.as_str(), d.kind))
+            .collect();
         let known_labels: Vec<&str> = config.modules.iter().map(|m| m.label.as_str()).collect();
         let mut paths = Vec::new();
         for p in &config.paths {
@@ -219,24 +257,43 @@ impl Job {
                 };
                 if let Some(&node) = node_of_label.get(label) {
                     if inverted && matches!(nodes[node].kind, NodeKind::Producer(_)) {
-                        errors.push(ConfigError::new(&place, format!("'!{label}': only filters can be inverted")));
+                        errors.push(ConfigError::new(
+                            &place,
+                            format!("'!{label}': only filters can be inverted"),
+                        ));
                     }
                     if steps.iter().any(|s| s.node == node) {
                         errors.push(ConfigError::new(&place, format!("'{label}' appears twice")));
                     }
                     steps.push(Step { node, inverted });
                 } else if let Some(kind) = end_labels.get(label) {
-                    errors.push(ConfigError::new(&place, format!("'{label}' is an {kind}: put it on an end path")));
+                    errors.push(ConfigError::new(
+                        &place,
+                        format!("'{label}' is an {kind}: put it on an end path"),
+                    ));
                 } else if !known_labels.contains(&label) {
-                    errors.push(ConfigError::new(&place, format!("no module '{label}'{}", did_you_mean(label, known_labels.iter().copied()))));
+                    errors.push(ConfigError::new(
+                        &place,
+                        format!(
+                            "no module '{label}'{}",
+                            did_you_mean(label, known_labels.iter().copied())
+                        ),
+                    ));
                 }
             }
-            paths.push(PathPlan { name: p.name.clone(), steps });
+            paths.push(PathPlan {
+                name: p.name.clone(),
+                steps,
+            });
         }
 
         let mut trigger_fields = available.clone();
         for p in &config.paths {
-            trigger_fields.push(Arc::new(Field::new(format!("path.{}", p.name), DataType::Boolean, true)));
+            trigger_fields.push(Arc::new(Field::new(
+                format!("path.{}", p.name),
+                DataType::Boolean,
+                true,
+            )));
         }
         let mut end_modules = Vec::new();
         let mut outputs: Vec<Box<dyn Output>> = Vec::new();
@@ -247,21 +304,51 @@ impl Job {
             for s in &keys.select_events {
                 match path_names.iter().position(|p| p == s) {
                     Some(i) => select.push(i),
-                    None => errors.push(ConfigError::new(&place, format!("select_events: no path '{s}'{}", did_you_mean(s, path_names.iter().map(String::as_str))))),
+                    None => errors.push(ConfigError::new(
+                        &place,
+                        format!(
+                            "select_events: no path '{s}'{}",
+                            did_you_mean(s, path_names.iter().map(String::as_str))
+                        ),
+                    )),
                 }
             }
             let (columns, deps, kind) = match d.built {
                 Built::Analyzer(a) => {
                     let consumes = a.consumes();
-                    let deps = check_consumes(&place, &consumes, &trigger_fields, &producer_of, &mut errors);
-                    (consumes.into_iter().map(|c| c.name).collect(), deps, EndKind::Analyzer(a))
+                    let deps = check_consumes(
+                        &place,
+                        &consumes,
+                        &trigger_fields,
+                        &producer_of,
+                        &mut errors,
+                    );
+                    (
+                        consumes.into_iter().map(|c| c.name).collect(),
+                        deps,
+                        EndKind::Analyzer(a),
+                    )
                 }
                 Built::Output(o) => {
-                    let fields = resolve_columns(&place, keys.columns.as_deref(), &trigger_fields, &mut errors);
+                    let fields = resolve_columns(
+                        &place,
+                        keys.columns.as_deref(),
+                        &trigger_fields,
+                        &mut errors,
+                    );
                     let names: Vec<String> = fields.iter().map(|f| f.name().clone()).collect();
-                    let deps = dedup(names.iter().filter_map(|n| producer_of.get(n).copied()).collect());
+                    let deps = dedup(
+                        names
+                            .iter()
+                            .filter_map(|n| producer_of.get(n).copied())
+                            .collect(),
+                    );
                     outputs.push(o);
-                    (names, deps, EndKind::Output(outputs.len() - 1, Arc::new(Schema::new(fields))))
+                    (
+                        names,
+                        deps,
+                        EndKind::Output(outputs.len() - 1, Arc::new(Schema::new(fields))),
+                    )
                 }
                 _ => continue,
             };
@@ -274,7 +361,11 @@ impl Job {
                 kind,
             });
         }
-        let end_index: HashMap<&str, usize> = end_modules.iter().enumerate().map(|(i, m)| (m.label.as_str(), i)).collect();
+        let end_index: HashMap<&str, usize> = end_modules
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.label.as_str(), i))
+            .collect();
         let mut end_paths = Vec::new();
         for p in &config.endpaths {
             let place = format!("endpath '{}'", p.name);
@@ -287,19 +378,35 @@ impl Job {
                     members.push(i);
                 } else if let Some(&n) = node_of_label.get(label.trim_start_matches('!')) {
                     let what = match nodes[n].kind {
-                        NodeKind::Filter(_) => "is a filter: filters cannot run on end paths (use select_events)",
-                        NodeKind::Producer(_) => "is a producer: producers run on paths, or on demand when consumed",
+                        NodeKind::Filter(_) => {
+                            "is a filter: filters cannot run on end paths (use select_events)"
+                        }
+                        NodeKind::Producer(_) => {
+                            "is a producer: producers run on paths, or on demand when consumed"
+                        }
                     };
                     errors.push(ConfigError::new(&place, format!("'{label}' {what}")));
                 } else if !known_labels.contains(&label.as_str()) {
-                    errors.push(ConfigError::new(&place, format!("no module '{label}'{}", did_you_mean(label, known_labels.iter().copied()))));
+                    errors.push(ConfigError::new(
+                        &place,
+                        format!(
+                            "no module '{label}'{}",
+                            did_you_mean(label, known_labels.iter().copied())
+                        ),
+                    ));
                 }
             }
             end_paths.push((p.name.clone(), members));
         }
 
+        if source.is_some() {
+            errors.extend(column_errors);
+        }
         if let Some(cycle) = find_cycle(&nodes) {
-            errors.push(ConfigError::new("schedule", format!("producers depend on each other in a cycle: {cycle}")));
+            errors.push(ConfigError::new(
+                "schedule",
+                format!("producers depend on each other in a cycle: {cycle}"),
+            ));
         }
         let order = match schedule_order(&nodes, &paths) {
             Ok(order) => order,
@@ -313,7 +420,9 @@ impl Job {
         let mut index = 0;
         end_modules.retain(|_| {
             index += 1;
-            end_paths.iter().any(|(_, members)| members.contains(&(index - 1)))
+            end_paths
+                .iter()
+                .any(|(_, members)| members.contains(&(index - 1)))
         });
         match source {
             Some(source) if errors.is_empty() => Ok(Job {
@@ -366,7 +475,12 @@ fn check_consumes(
             }
             Some(f) if !c.ty.accepts(f.data_type()) => errors.push(ConfigError::new(
                 place,
-                format!("consumes column '{}' as {}, but it is {}", c.name, c.ty, type_name(f.data_type())),
+                format!(
+                    "consumes column '{}' as {}, but it is {}",
+                    c.name,
+                    c.ty,
+                    type_name(f.data_type())
+                ),
             )),
             Some(_) => deps.extend(producer_of.get(&c.name).copied()),
         }
@@ -381,20 +495,39 @@ fn dedup(mut v: Vec<usize>) -> Vec<usize> {
 }
 
 /// The fields an output writes: all columns, or those matching its names and globs in order.
-fn resolve_columns(place: &str, patterns: Option<&[String]>, fields: &[FieldRef], errors: &mut Vec<ConfigError>) -> Vec<FieldRef> {
-    let Some(patterns) = patterns else { return fields.to_vec() };
+fn resolve_columns(
+    place: &str,
+    patterns: Option<&[String]>,
+    fields: &[FieldRef],
+    errors: &mut Vec<ConfigError>,
+) -> Vec<FieldRef> {
+    let Some(patterns) = patterns else {
+        return fields.to_vec();
+    };
     let mut out: Vec<FieldRef> = Vec::new();
     for p in patterns {
         let pattern = match glob::Pattern::new(p) {
             Ok(pattern) => pattern,
             Err(e) => {
-                errors.push(ConfigError::new(place, format!("columns: bad pattern '{p}': {e}")));
+                errors.push(ConfigError::new(
+                    place,
+                    format!("columns: bad pattern '{p}': {e}"),
+                ));
                 continue;
             }
         };
-        let matched: Vec<&FieldRef> = fields.iter().filter(|f| pattern.matches(f.name())).collect();
+        let matched: Vec<&FieldRef> = fields
+            .iter()
+            .filter(|f| pattern.matches(f.name()))
+            .collect();
         if matched.is_empty() {
-            errors.push(ConfigError::new(place, format!("columns: '{p}' matches no column{}", did_you_mean(p, fields.iter().map(|f| f.name().as_str())))));
+            errors.push(ConfigError::new(
+                place,
+                format!(
+                    "columns: '{p}' matches no column{}",
+                    did_you_mean(p, fields.iter().map(|f| f.name().as_str()))
+                ),
+            ));
         }
         for f in matched {
             if !out.iter().any(|o| o.name() == f.name()) {
@@ -407,7 +540,12 @@ fn resolve_columns(place: &str, patterns: Option<&[String]>, fields: &[FieldRef]
 
 /// A dependency cycle among producers, as "a → b → a", if there is one.
 fn find_cycle(nodes: &[Node]) -> Option<String> {
-    fn visit(n: usize, nodes: &[Node], state: &mut [u8], stack: &mut Vec<usize>) -> Option<Vec<usize>> {
+    fn visit(
+        n: usize,
+        nodes: &[Node],
+        state: &mut [u8],
+        stack: &mut Vec<usize>,
+    ) -> Option<Vec<usize>> {
         state[n] = 1;
         stack.push(n);
         for &d in &nodes[n].deps {
@@ -431,7 +569,14 @@ fn find_cycle(nodes: &[Node]) -> Option<String> {
     for n in 0..nodes.len() {
         if state[n] == 0 {
             if let Some(cycle) = visit(n, nodes, &mut state, &mut Vec::new()) {
-                return Some(cycle.iter().rev().map(|&i| nodes[i].label.as_str()).collect::<Vec<_>>().join(" → "));
+                return Some(
+                    cycle
+                        .iter()
+                        .rev()
+                        .map(|&i| nodes[i].label.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" → "),
+                );
             }
         }
     }
@@ -442,7 +587,9 @@ fn find_cycle(nodes: &[Node]) -> Option<String> {
 /// and after the producers it reads, so that it runs once per batch for the union of the
 /// events its paths still hold.
 fn schedule_order(nodes: &[Node], paths: &[PathPlan]) -> Result<Vec<usize>, String> {
-    let on_path: Vec<bool> = (0..nodes.len()).map(|n| paths.iter().any(|p| p.steps.iter().any(|s| s.node == n))).collect();
+    let on_path: Vec<bool> = (0..nodes.len())
+        .map(|n| paths.iter().any(|p| p.steps.iter().any(|s| s.node == n)))
+        .collect();
     let mut preds: Vec<Vec<usize>> = vec![Vec::new(); nodes.len()];
     for p in paths {
         for w in p.steps.windows(2) {
@@ -455,7 +602,8 @@ fn schedule_order(nodes: &[Node], paths: &[PathPlan]) -> Result<Vec<usize>, Stri
     let mut placed = vec![false; nodes.len()];
     let mut order = Vec::new();
     loop {
-        let next = (0..nodes.len()).find(|&n| on_path[n] && !placed[n] && preds[n].iter().all(|&p| placed[p]));
+        let next = (0..nodes.len())
+            .find(|&n| on_path[n] && !placed[n] && preds[n].iter().all(|&p| placed[p]));
         match next {
             Some(n) => {
                 placed[n] = true;
@@ -464,7 +612,10 @@ fn schedule_order(nodes: &[Node], paths: &[PathPlan]) -> Result<Vec<usize>, Stri
             None => break,
         }
     }
-    let stuck: Vec<&str> = (0..nodes.len()).filter(|&n| on_path[n] && !placed[n]).map(|n| nodes[n].label.as_str()).collect();
+    let stuck: Vec<&str> = (0..nodes.len())
+        .filter(|&n| on_path[n] && !placed[n])
+        .map(|n| nodes[n].label.as_str())
+        .collect();
     if stuck.is_empty() {
         Ok(order)
     } else {
@@ -475,18 +626,33 @@ fn schedule_order(nodes: &[Node], paths: &[PathPlan]) -> Result<Vec<usize>, Stri
     }
 }
 
-fn unused_warnings(nodes: &[Node], paths: &[PathPlan], end: &[EndModule], end_paths: &[(String, Vec<usize>)]) -> Vec<String> {
+fn unused_warnings(
+    nodes: &[Node],
+    paths: &[PathPlan],
+    end: &[EndModule],
+    end_paths: &[(String, Vec<usize>)],
+) -> Vec<String> {
     let mut warnings = Vec::new();
-    let consumed: Vec<usize> = nodes.iter().flat_map(|n| n.deps.iter().copied()).chain(end.iter().flat_map(|e| e.deps.iter().copied())).collect();
+    let consumed: Vec<usize> = nodes
+        .iter()
+        .flat_map(|n| n.deps.iter().copied())
+        .chain(end.iter().flat_map(|e| e.deps.iter().copied()))
+        .collect();
     for (i, n) in nodes.iter().enumerate() {
         let scheduled = paths.iter().any(|p| p.steps.iter().any(|s| s.node == i));
         if !scheduled && (matches!(n.kind, NodeKind::Filter(_)) || !consumed.contains(&i)) {
-            warnings.push(format!("module '{}' ({}) is on no path and nothing consumes it: it never runs", n.label, n.type_name));
+            warnings.push(format!(
+                "module '{}' ({}) is on no path and nothing consumes it: it never runs",
+                n.label, n.type_name
+            ));
         }
     }
     for (i, e) in end.iter().enumerate() {
         if !end_paths.iter().any(|(_, m)| m.contains(&i)) {
-            warnings.push(format!("module '{}' ({}) is on no end path: it never runs", e.label, e.type_name));
+            warnings.push(format!(
+                "module '{}' ({}) is on no end path: it never runs",
+                e.label, e.type_name
+            ));
         }
     }
     warnings

@@ -27,7 +27,10 @@ pub use config::{Config, OnError};
 pub use error::{ColumnError, ConfigError, FrameworkError, ModuleError};
 pub use jagged::{Jagged, JaggedBuilder};
 pub use job::Job;
-pub use module::{Analyzer, BuildContext, Configurable, Filter, ModuleKind, Output, PendingBatch, Producer, Source};
+pub use module::{
+    Analyzer, BuildContext, Configurable, Filter, ModuleKind, Output, PendingBatch, Producer,
+    Source,
+};
 pub use registry::Registry;
 
 /// Re-exported so modules use the framework's Arrow.

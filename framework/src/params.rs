@@ -100,14 +100,22 @@ fn type_desc(prop: &Value, root: &Value) -> String {
             .unwrap_or_else(|| name.to_string());
     }
     if let Some(values) = prop.get("enum").and_then(Value::as_array) {
-        return values.iter().map(value_text).collect::<Vec<_>>().join(" | ");
+        return values
+            .iter()
+            .map(value_text)
+            .collect::<Vec<_>>()
+            .join(" | ");
     }
     if let Some(c) = prop.get("const") {
         return value_text(c);
     }
     for key in ["oneOf", "anyOf"] {
         if let Some(alts) = prop.get(key).and_then(Value::as_array) {
-            return alts.iter().map(|a| type_desc(a, root)).collect::<Vec<_>>().join(" | ");
+            return alts
+                .iter()
+                .map(|a| type_desc(a, root))
+                .collect::<Vec<_>>()
+                .join(" | ");
         }
     }
     let base = match prop.get("type") {
@@ -173,7 +181,10 @@ mod tests {
     fn unknown_keys_suggest_and_types_are_checked() {
         let table: toml::Table = toml::from_str("radus = 0.4").unwrap();
         let err = parse::<P>(&table).err().unwrap();
-        assert_eq!(err, vec!["unknown parameter 'radus' (did you mean 'radius'?)"]);
+        assert_eq!(
+            err,
+            vec!["unknown parameter 'radus' (did you mean 'radius'?)"]
+        );
         let table: toml::Table = toml::from_str("radius = \"wide\"").unwrap();
         let err = parse::<P>(&table).err().unwrap();
         assert!(err[0].contains("invalid type"), "{err:?}");

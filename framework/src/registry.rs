@@ -40,7 +40,11 @@ impl ModuleType {
         params::describe_schema(&(self.schema)())
     }
 
-    pub(crate) fn build(&self, table: &toml::Table, ctx: &BuildContext) -> Result<Built, BuildErrors> {
+    pub(crate) fn build(
+        &self,
+        table: &toml::Table,
+        ctx: &BuildContext,
+    ) -> Result<Built, BuildErrors> {
         (self.build)(table, ctx)
     }
 }

@@ -46,7 +46,11 @@ impl<'s> BatchRun<'s> {
             events: rows as u64,
             timing: vec![Timing::default(); s.nodes.len() + s.end_modules.len()],
             source,
-            steps: s.paths.iter().map(|p| vec![StepCount::default(); p.steps.len()]).collect(),
+            steps: s
+                .paths
+                .iter()
+                .map(|p| vec![StepCount::default(); p.steps.len()])
+                .collect(),
             paths: vec![StepCount::default(); s.paths.len()],
             end_events: vec![0; s.end_modules.len()],
             ..Default::default()
@@ -67,18 +71,40 @@ impl<'s> BatchRun<'s> {
     /// Runs everything and hands back what the in-order stage needs.
     pub fn run(mut self) -> Result<Processed, FrameworkError> {
         self.run_paths()?;
-        let masks: Vec<Vec<bool>> = (0..self.s.end_modules.len()).map(|i| self.end_mask(i)).collect();
+        let masks: Vec<Vec<bool>> = (0..self.s.end_modules.len())
+            .map(|i| self.end_mask(i))
+            .collect();
         for (m, mask) in self.s.end_modules.iter().zip(&masks) {
             for &d in &m.deps {
                 self.ensure(d, mask)?;
+            }
+        }
+        // Products nobody needed in this batch still have a column, all null.
+        for (node, n) in self.s.nodes.iter().enumerate() {
+            if self.computed[node].is_empty() {
+                for (name, dt) in &n.products {
+                    self.insert(
+                        name,
+                        arrow::array::new_null_array(dt, self.rows),
+                        Some(node),
+                    )?;
+                }
             }
         }
         for (p, path) in self.s.paths.iter().enumerate() {
             let passed: Vec<bool> = self.live(&self.alive[p]);
             let count = |v: &[bool]| v.iter().filter(|&&b| b).count() as u64;
             let errors = count(&self.skipped);
-            self.stats.paths[p] = StepCount { visited: self.rows as u64, passed: count(&passed), errors };
-            self.insert(&format!("path.{}", path.name), std::sync::Arc::new(BooleanArray::from(passed)), None)?;
+            self.stats.paths[p] = StepCount {
+                visited: self.rows as u64,
+                passed: count(&passed),
+                errors,
+            };
+            self.insert(
+                &format!("path.{}", path.name),
+                std::sync::Arc::new(BooleanArray::from(passed)),
+                None,
+            )?;
         }
         let mut output_rows = Vec::new();
         let mut accumulators = Vec::new();
@@ -88,7 +114,12 @@ impl<'s> BatchRun<'s> {
             self.stats.end_events[i] = count as u64;
             let view = self.view(&m.columns, &mask, count, &m.label, &m.type_name)?;
             let start = Instant::now();
-            let fail = |e: ModuleError| FrameworkError::Module { label: m.label.clone(), type_name: m.type_name.clone(), event: None, source: e };
+            let fail = |e: ModuleError| FrameworkError::Module {
+                label: m.label.clone(),
+                type_name: m.type_name.clone(),
+                event: None,
+                source: e,
+            };
             match &m.kind {
                 EndKind::Analyzer(a) => {
                     let mut acc = a.new_accumulator();
@@ -97,8 +128,14 @@ impl<'s> BatchRun<'s> {
                     output_rows.push(None);
                 }
                 EndKind::Output(_, schema) => {
-                    let columns = m.columns.iter().map(|c| view.column(c).cloned()).collect::<Result<Vec<_>, _>>().map_err(|e| fail(e.into()))?;
-                    let rows = RecordBatch::try_new(schema.clone(), columns).map_err(|e| fail(e.into()))?;
+                    let columns = m
+                        .columns
+                        .iter()
+                        .map(|c| view.column(c).cloned())
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(|e| fail(e.into()))?;
+                    let rows = RecordBatch::try_new(schema.clone(), columns)
+                        .map_err(|e| fail(e.into()))?;
                     output_rows.push(Some(rows));
                     accumulators.push(None);
                 }
@@ -106,7 +143,11 @@ impl<'s> BatchRun<'s> {
             self.stats.timing[self.s.nodes.len() + i].record(start.elapsed(), count);
         }
         self.stats.skipped = self.skipped.iter().filter(|&&b| b).count() as u64;
-        Ok(Processed { output_rows, accumulators, stats: self.stats })
+        Ok(Processed {
+            output_rows,
+            accumulators,
+            stats: self.stats,
+        })
     }
 
     fn run_paths(&mut self) -> Result<(), FrameworkError> {
@@ -116,7 +157,12 @@ impl<'s> BatchRun<'s> {
                 .paths
                 .iter()
                 .enumerate()
-                .filter_map(|(p, path)| path.steps.iter().position(|st| st.node == node).map(|i| (p, i, path.steps[i].inverted)))
+                .filter_map(|(p, path)| {
+                    path.steps
+                        .iter()
+                        .position(|st| st.node == node)
+                        .map(|i| (p, i, path.steps[i].inverted))
+                })
                 .collect();
             let mut needed = vec![false; self.rows];
             for &(p, _, _) in &occurrences {
@@ -124,7 +170,10 @@ impl<'s> BatchRun<'s> {
                     *n |= a;
                 }
             }
-            let visited: Vec<Vec<bool>> = occurrences.iter().map(|&(p, _, _)| self.live(&self.alive[p])).collect();
+            let visited: Vec<Vec<bool>> = occurrences
+                .iter()
+                .map(|&(p, _, _)| self.live(&self.alive[p]))
+                .collect();
             self.ensure(node, &needed)?;
             let is_filter = matches!(s.nodes[node].kind, NodeKind::Filter(_));
             for (&(p, step, inverted), before) in occurrences.iter().zip(visited) {
@@ -134,7 +183,8 @@ impl<'s> BatchRun<'s> {
                         continue;
                     }
                     count.visited += 1;
-                    let pass = !self.skipped[r] && (!is_filter || self.decisions[node][r] != inverted);
+                    let pass =
+                        !self.skipped[r] && (!is_filter || self.decisions[node][r] != inverted);
                     if self.skipped[r] {
                         count.errors += 1;
                     } else if pass {
@@ -150,7 +200,10 @@ impl<'s> BatchRun<'s> {
 
     /// The rows of `mask` that have not been skipped.
     fn live(&self, mask: &[bool]) -> Vec<bool> {
-        mask.iter().zip(&self.skipped).map(|(&m, &s)| m && !s).collect()
+        mask.iter()
+            .zip(&self.skipped)
+            .map(|(&m, &s)| m && !s)
+            .collect()
     }
 
     fn end_mask(&self, i: usize) -> Vec<bool> {
@@ -158,7 +211,9 @@ impl<'s> BatchRun<'s> {
         if select.is_empty() {
             return vec![true; self.rows];
         }
-        (0..self.rows).map(|r| select.iter().any(|&p| self.alive[p][r])).collect()
+        (0..self.rows)
+            .map(|r| select.iter().any(|&p| self.alive[p][r]))
+            .collect()
     }
 
     /// Makes sure `node` has run for every live row of `needed`, running what it reads first.
@@ -197,16 +252,32 @@ impl<'s> BatchRun<'s> {
 
     fn missing(&self, node: usize, needed: &[bool]) -> Vec<bool> {
         let done = &self.computed[node];
-        (0..self.rows).map(|r| needed[r] && !self.skipped[r] && !done.get(r).copied().unwrap_or(false)).collect()
+        (0..self.rows)
+            .map(|r| needed[r] && !self.skipped[r] && !done.get(r).copied().unwrap_or(false))
+            .collect()
     }
 
-    fn store(&mut self, node: usize, missing: &[bool], rows: &[usize], outcome: Outcome) -> Result<(), FrameworkError> {
+    fn store(
+        &mut self,
+        node: usize,
+        missing: &[bool],
+        rows: &[usize],
+        outcome: Outcome,
+    ) -> Result<(), FrameworkError> {
         let n = &self.s.nodes[node];
         let first_run = self.computed[node].is_empty();
         match outcome {
             Outcome::Decisions(d) => {
                 if d.len() != rows.len() {
-                    return Err(self.module_error(node, None, ModuleError::batch(format!("returned {} decisions for {} events", d.len(), rows.len()))));
+                    return Err(self.module_error(
+                        node,
+                        None,
+                        ModuleError::batch(format!(
+                            "returned {} decisions for {} events",
+                            d.len(),
+                            rows.len()
+                        )),
+                    ));
                 }
                 if first_run {
                     self.decisions[node] = vec![false; self.rows];
@@ -217,7 +288,15 @@ impl<'s> BatchRun<'s> {
             }
             Outcome::Products(arrays) => {
                 if arrays.len() != n.products.len() {
-                    return Err(self.module_error(node, None, ModuleError::batch(format!("returned {} products, declared {}", arrays.len(), n.products.len()))));
+                    return Err(self.module_error(
+                        node,
+                        None,
+                        ModuleError::batch(format!(
+                            "returned {} products, declared {}",
+                            arrays.len(),
+                            n.products.len()
+                        )),
+                    ));
                 }
                 for ((name, declared), array) in n.products.iter().zip(arrays) {
                     let array = self.conform(node, name, declared, array, rows.len())?;
@@ -227,16 +306,30 @@ impl<'s> BatchRun<'s> {
                         let mut pos = 0u32;
                         let indices: UInt32Array = missing
                             .iter()
-                            .map(|&m| m.then(|| { pos += 1; pos - 1 }))
+                            .map(|&m| {
+                                m.then(|| {
+                                    pos += 1;
+                                    pos - 1
+                                })
+                            })
                             .collect();
-                        arrow::compute::take(&array, &indices, None).map_err(|e| self.module_error(node, None, e.into()))?
+                        arrow::compute::take(&array, &indices, None)
+                            .map_err(|e| self.module_error(node, None, e.into()))?
                     };
                     let merged = if first_run {
                         full
                     } else {
-                        let existing = self.batch.column(name).map_err(|e| self.module_error(node, None, e.into()))?.clone();
-                        arrow::compute::kernels::zip::zip(&BooleanArray::from(missing.to_vec()), &full, &existing)
+                        let existing = self
+                            .batch
+                            .column(name)
                             .map_err(|e| self.module_error(node, None, e.into()))?
+                            .clone();
+                        arrow::compute::kernels::zip::zip(
+                            &BooleanArray::from(missing.to_vec()),
+                            &full,
+                            &existing,
+                        )
+                        .map_err(|e| self.module_error(node, None, e.into()))?
                     };
                     self.insert(name, merged, Some(node))?;
                 }
@@ -252,21 +345,40 @@ impl<'s> BatchRun<'s> {
     }
 
     /// Checks a product against its declaration, casting away differences of list item names.
-    fn conform(&self, node: usize, name: &str, declared: &arrow::datatypes::DataType, array: ArrayRef, rows: usize) -> Result<ArrayRef, FrameworkError> {
+    fn conform(
+        &self,
+        node: usize,
+        name: &str,
+        declared: &arrow::datatypes::DataType,
+        array: ArrayRef,
+        rows: usize,
+    ) -> Result<ArrayRef, FrameworkError> {
         let bad = |m: String| self.module_error(node, None, ModuleError::batch(m));
         if array.len() != rows {
-            return Err(bad(format!("product '{name}' has {} rows for {rows} events", array.len())));
+            return Err(bad(format!(
+                "product '{name}' has {} rows for {rows} events",
+                array.len()
+            )));
         }
         if array.data_type() == declared {
             return Ok(array);
         }
         if !same_shape(array.data_type(), declared) {
-            return Err(bad(format!("product '{name}' is {}, declared {}", crate::column::type_name(array.data_type()), crate::column::type_name(declared))));
+            return Err(bad(format!(
+                "product '{name}' is {}, declared {}",
+                crate::column::type_name(array.data_type()),
+                crate::column::type_name(declared)
+            )));
         }
         arrow::compute::cast(&array, declared).map_err(|e| bad(e.to_string()))
     }
 
-    fn insert(&mut self, name: &str, array: ArrayRef, node: Option<usize>) -> Result<(), FrameworkError> {
+    fn insert(
+        &mut self,
+        name: &str,
+        array: ArrayRef,
+        node: Option<usize>,
+    ) -> Result<(), FrameworkError> {
         self.batch.insert(name, array).map_err(|e| match node {
             Some(n) => self.module_error(n, None, e.into()),
             None => FrameworkError::Io(e.to_string()),
@@ -274,13 +386,30 @@ impl<'s> BatchRun<'s> {
     }
 
     /// The consumed columns of the rows in `mask` (no copy when every row is wanted).
-    fn view(&self, columns: &[String], mask: &[bool], count: usize, label: &str, type_name: &str) -> Result<EventBatch, FrameworkError> {
-        let fail = |e: ModuleError| FrameworkError::Module { label: label.to_string(), type_name: type_name.to_string(), event: None, source: e };
-        let selected = self.batch.select(columns.iter().map(String::as_str)).map_err(|e| fail(e.into()))?;
+    fn view(
+        &self,
+        columns: &[String],
+        mask: &[bool],
+        count: usize,
+        label: &str,
+        type_name: &str,
+    ) -> Result<EventBatch, FrameworkError> {
+        let fail = |e: ModuleError| FrameworkError::Module {
+            label: label.to_string(),
+            type_name: type_name.to_string(),
+            event: None,
+            source: e,
+        };
+        let selected = self
+            .batch
+            .select(columns.iter().map(String::as_str))
+            .map_err(|e| fail(e.into()))?;
         if count == self.rows {
             return Ok(selected);
         }
-        selected.filter(&BooleanArray::from(mask.to_vec())).map_err(|e| fail(e.into()))
+        selected
+            .filter(&BooleanArray::from(mask.to_vec()))
+            .map_err(|e| fail(e.into()))
     }
 
     /// The event number of a row: the `event` column where the source has one.

@@ -5,7 +5,9 @@ use super::stats::{StepCount, Timing};
 use crate::error::FrameworkError;
 use crate::job::{EndKind, Schedule};
 use crate::module::Output;
-use crate::report::{EndModuleReport, ModuleInPath, ModuleTime, PathReport, TimeReport, TrigReport};
+use crate::report::{
+    EndModuleReport, ModuleInPath, ModuleTime, PathReport, TimeReport, TrigReport,
+};
 use hdrhistogram::Histogram;
 use std::any::Any;
 use std::path::PathBuf;
@@ -20,7 +22,12 @@ struct TimingTotal {
 
 impl TimingTotal {
     fn new() -> Self {
-        TimingTotal { calls: 0, events: 0, nanos: 0, per_event: Histogram::new_with_bounds(1, 3_600_000_000_000, 3).ok() }
+        TimingTotal {
+            calls: 0,
+            events: 0,
+            nanos: 0,
+            per_event: Histogram::new_with_bounds(1, 3_600_000_000_000, 3).ok(),
+        }
     }
 
     fn add(&mut self, t: &Timing) {
@@ -36,18 +43,31 @@ impl TimingTotal {
 
     fn report(&self, label: &str, type_name: &str, all_nanos: u64) -> ModuleTime {
         let ms = |ns: u64| ns as f64 / 1e6;
-        let quantile = |q: f64| self.per_event.as_ref().map(|h| ms(h.value_at_quantile(q))).unwrap_or(0.0);
+        let quantile = |q: f64| {
+            self.per_event
+                .as_ref()
+                .map(|h| ms(h.value_at_quantile(q)))
+                .unwrap_or(0.0)
+        };
         ModuleTime {
             label: label.to_string(),
             type_name: type_name.to_string(),
             events: self.events,
             calls: self.calls,
             total_seconds: self.nanos as f64 / 1e9,
-            mean_ms: if self.events > 0 { ms(self.nanos) / self.events as f64 } else { 0.0 },
+            mean_ms: if self.events > 0 {
+                ms(self.nanos) / self.events as f64
+            } else {
+                0.0
+            },
             p50_ms: quantile(0.5),
             p99_ms: quantile(0.99),
             max_ms: self.per_event.as_ref().map(|h| ms(h.max())).unwrap_or(0.0),
-            share: if all_nanos > 0 { self.nanos as f64 / all_nanos as f64 } else { 0.0 },
+            share: if all_nanos > 0 {
+                self.nanos as f64 / all_nanos as f64
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -69,28 +89,41 @@ impl Collector {
         Collector {
             events: 0,
             skipped: 0,
-            steps: s.paths.iter().map(|p| vec![StepCount::default(); p.steps.len()]).collect(),
+            steps: s
+                .paths
+                .iter()
+                .map(|p| vec![StepCount::default(); p.steps.len()])
+                .collect(),
             paths: vec![StepCount::default(); s.paths.len()],
             end_events: vec![0; s.end_modules.len()],
-            timing: (0..s.nodes.len() + s.end_modules.len()).map(|_| TimingTotal::new()).collect(),
+            timing: (0..s.nodes.len() + s.end_modules.len())
+                .map(|_| TimingTotal::new())
+                .collect(),
             source: TimingTotal::new(),
             accumulators: (0..s.end_modules.len()).map(|_| None).collect(),
         }
     }
 
     /// Takes in the next batch in input order; returns its number of events.
-    pub fn absorb(&mut self, s: &Schedule, p: Processed, outputs: &mut [Box<dyn Output>]) -> Result<u64, FrameworkError> {
+    pub fn absorb(
+        &mut self,
+        s: &Schedule,
+        p: Processed,
+        outputs: &mut [Box<dyn Output>],
+    ) -> Result<u64, FrameworkError> {
         for (i, (rows, acc)) in p.output_rows.into_iter().zip(p.accumulators).enumerate() {
             let m = &s.end_modules[i];
             match (&m.kind, rows, acc) {
                 (EndKind::Output(o, _), Some(rows), _) if rows.num_rows() > 0 => {
                     let start = std::time::Instant::now();
-                    outputs[*o].write(&rows).map_err(|e| FrameworkError::Module {
-                        label: m.label.clone(),
-                        type_name: m.type_name.clone(),
-                        event: None,
-                        source: e,
-                    })?;
+                    outputs[*o]
+                        .write(&rows)
+                        .map_err(|e| FrameworkError::Module {
+                            label: m.label.clone(),
+                            type_name: m.type_name.clone(),
+                            event: None,
+                            source: e,
+                        })?;
                     let mut t = Timing::default();
                     t.record(start.elapsed(), 0);
                     self.timing[s.nodes.len() + i].add(&t);
@@ -128,7 +161,9 @@ impl Collector {
         let mut files = Vec::new();
         for (i, m) in s.end_modules.iter().enumerate() {
             if let EndKind::Analyzer(a) = &m.kind {
-                let acc = self.accumulators[i].take().unwrap_or_else(|| a.new_accumulator());
+                let acc = self.accumulators[i]
+                    .take()
+                    .unwrap_or_else(|| a.new_accumulator());
                 let written = a.finish(acc).map_err(|e| FrameworkError::Module {
                     label: m.label.clone(),
                     type_name: m.type_name.clone(),
@@ -142,7 +177,12 @@ impl Collector {
     }
 
     /// The cut-flow and timing reports.
-    pub fn reports(&self, s: &Schedule, wall_seconds: f64, threads: usize) -> (TrigReport, TimeReport) {
+    pub fn reports(
+        &self,
+        s: &Schedule,
+        wall_seconds: f64,
+        threads: usize,
+    ) -> (TrigReport, TimeReport) {
         let paths = s
             .paths
             .iter()
@@ -177,9 +217,18 @@ impl Collector {
             .end_modules
             .iter()
             .zip(&self.end_events)
-            .map(|(m, &events)| EndModuleReport { label: m.label.clone(), type_name: m.type_name.clone(), events })
+            .map(|(m, &events)| EndModuleReport {
+                label: m.label.clone(),
+                type_name: m.type_name.clone(),
+                events,
+            })
             .collect();
-        let trig = TrigReport { events_read: self.events, events_skipped: self.skipped, paths, end_modules };
+        let trig = TrigReport {
+            events_read: self.events,
+            events_skipped: self.skipped,
+            paths,
+            end_modules,
+        };
 
         let all_nanos = self.source.nanos + self.timing.iter().map(|t| t.nanos).sum::<u64>();
         let mut modules = vec![self.source.report("source", &s.source_label, all_nanos)];
@@ -197,7 +246,11 @@ impl Collector {
             wall_seconds,
             threads,
             events: self.events,
-            events_per_second: if wall_seconds > 0.0 { self.events as f64 / wall_seconds } else { 0.0 },
+            events_per_second: if wall_seconds > 0.0 {
+                self.events as f64 / wall_seconds
+            } else {
+                0.0
+            },
             modules,
         };
         (trig, time)

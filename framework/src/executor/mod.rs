@@ -60,18 +60,35 @@ type Done = (u64, Result<Processed, FrameworkError>);
 
 /// Runs a job to the end; on failure, outputs are removed and the first error is returned.
 pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError> {
-    let Job { schedule, source, mut outputs, out_dir, .. } = job;
+    let Job {
+        schedule,
+        source,
+        mut outputs,
+        out_dir,
+        ..
+    } = job;
     let threads = match schedule.process.threads {
-        0 => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        0 => std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
         n => n,
     };
-    std::fs::create_dir_all(&out_dir)
-        .map_err(|e| FrameworkError::Io(format!("cannot create output directory {}: {e}", out_dir.display())))?;
+    std::fs::create_dir_all(&out_dir).map_err(|e| {
+        FrameworkError::Io(format!(
+            "cannot create output directory {}: {e}",
+            out_dir.display()
+        ))
+    })?;
     for m in &schedule.end_modules {
         if let EndKind::Output(i, schema) = &m.kind {
             if let Err(e) = outputs[*i].open(schema.clone()) {
                 outputs.iter_mut().for_each(|o| o.abort());
-                return Err(FrameworkError::Module { label: m.label.clone(), type_name: m.type_name.clone(), event: None, source: e });
+                return Err(FrameworkError::Module {
+                    label: m.label.clone(),
+                    type_name: m.type_name.clone(),
+                    event: None,
+                    source: e,
+                });
             }
         }
     }
@@ -82,7 +99,14 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     let progress = crate::progress::Progress::new(options.progress, total);
     let start = Instant::now();
     let mut collector = Collector::new(&schedule);
-    let result = stream(&schedule, source, threads, &mut collector, &mut outputs, &progress);
+    let result = stream(
+        &schedule,
+        source,
+        threads,
+        &mut collector,
+        &mut outputs,
+        &progress,
+    );
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
     if let Err(e) = result {
@@ -92,7 +116,12 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     let mut files = Vec::new();
     for m in &schedule.end_modules {
         if let EndKind::Output(i, _) = &m.kind {
-            let written = outputs[*i].commit().map_err(|e| FrameworkError::Module { label: m.label.clone(), type_name: m.type_name.clone(), event: None, source: e })?;
+            let written = outputs[*i].commit().map_err(|e| FrameworkError::Module {
+                label: m.label.clone(),
+                type_name: m.type_name.clone(),
+                event: None,
+                source: e,
+            })?;
             files.extend(written);
         }
     }
@@ -107,7 +136,10 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     ] {
         let json = json.map_err(|e| FrameworkError::Io(e.to_string()))?;
         let path = out_dir.join(name);
-        files.push(write_atomic(&path, &json).map_err(|e| FrameworkError::Io(format!("cannot write {}: {e}", path.display())))?);
+        files
+            .push(write_atomic(&path, &json).map_err(|e| {
+                FrameworkError::Io(format!("cannot write {}: {e}", path.display()))
+            })?);
     }
     Ok(RunSummary { trig, time, files })
 }
@@ -174,7 +206,14 @@ fn stream(
 }
 
 /// The reader thread: asks the source for batches while tokens allow.
-fn read(schedule: &Schedule, mut source: Box<dyn Source>, work: Sender<Work>, tokens: Receiver<()>, done: Sender<Done>, cancel: &AtomicBool) {
+fn read(
+    schedule: &Schedule,
+    mut source: Box<dyn Source>,
+    work: Sender<Work>,
+    tokens: Receiver<()>,
+    done: Sender<Done>,
+    cancel: &AtomicBool,
+) {
     let batch_size = schedule.process.batch_size;
     let mut remaining = schedule.process.max_events.unwrap_or(u64::MAX);
     let mut index = 0u64;
@@ -189,18 +228,40 @@ fn read(schedule: &Schedule, mut source: Box<dyn Source>, work: Sender<Work>, to
             Ok(Some(p)) => p,
             Ok(None) => return,
             Err(e) => {
-                let _ = done.send((index, Err(FrameworkError::Source { type_name: schedule.source_label.clone(), source: e })));
+                let _ = done.send((
+                    index,
+                    Err(FrameworkError::Source {
+                        type_name: schedule.source_label.clone(),
+                        source: e,
+                    }),
+                ));
                 return;
             }
         };
         let rows = pending.rows() as u64;
         if rows == 0 || rows > want as u64 {
-            let e = ModuleError::batch(format!("announced a batch of {rows} events when {want} were asked for"));
-            let _ = done.send((index, Err(FrameworkError::Source { type_name: schedule.source_label.clone(), source: e })));
+            let e = ModuleError::batch(format!(
+                "announced a batch of {rows} events when {want} were asked for"
+            ));
+            let _ = done.send((
+                index,
+                Err(FrameworkError::Source {
+                    type_name: schedule.source_label.clone(),
+                    source: e,
+                }),
+            ));
             return;
         }
         let read = start.elapsed();
-        if work.send(Work { index, first_event, pending, read }).is_err() {
+        if work
+            .send(Work {
+                index,
+                first_event,
+                pending,
+                read,
+            })
+            .is_err()
+        {
             return;
         }
         index += 1;
@@ -211,7 +272,10 @@ fn read(schedule: &Schedule, mut source: Box<dyn Source>, work: Sender<Work>, to
 
 /// A worker's share: decode the batch, check it, run the paths.
 fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError> {
-    let source_error = |e: ModuleError| FrameworkError::Source { type_name: schedule.source_label.clone(), source: e };
+    let source_error = |e: ModuleError| FrameworkError::Source {
+        type_name: schedule.source_label.clone(),
+        source: e,
+    };
     let start = Instant::now();
     let record_batch = work.pending.materialize().map_err(source_error)?;
     check_schema(&schedule.source_schema, &record_batch).map_err(source_error)?;
@@ -222,10 +286,17 @@ fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError>
 }
 
 /// A batch must have the columns the source announced, with the same types.
-fn check_schema(expected: &arrow::datatypes::Schema, batch: &arrow::array::RecordBatch) -> Result<(), ModuleError> {
+fn check_schema(
+    expected: &arrow::datatypes::Schema,
+    batch: &arrow::array::RecordBatch,
+) -> Result<(), ModuleError> {
     let found = batch.schema();
     if found.fields().len() != expected.fields().len() {
-        return Err(ModuleError::batch(format!("delivered {} columns where {} were announced", found.fields().len(), expected.fields().len())));
+        return Err(ModuleError::batch(format!(
+            "delivered {} columns where {} were announced",
+            found.fields().len(),
+            expected.fields().len()
+        )));
     }
     for (e, f) in expected.fields().iter().zip(found.fields()) {
         if e.name() != f.name() || e.data_type() != f.data_type() {

@@ -20,7 +20,8 @@ impl Timing {
         self.events += events as u64;
         self.nanos += nanos;
         if events > 0 {
-            self.samples.push(((nanos / events as u64).max(1), events as u64));
+            self.samples
+                .push(((nanos / events as u64).max(1), events as u64));
         }
     }
 }

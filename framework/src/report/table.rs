@@ -71,6 +71,9 @@ mod tests {
         let mut t = Table::new(&["path", "passed"]);
         t.row(vec!["a".into(), "5".into()]);
         t.row(vec!["longer".into(), "120".into()]);
-        assert_eq!(t.render(), "path    passed\n--------------\na            5\nlonger     120\n");
+        assert_eq!(
+            t.render(),
+            "path    passed\n--------------\na            5\nlonger     120\n"
+        );
     }
 }

@@ -68,7 +68,14 @@ impl TrigReport {
             "TrigReport: {} events read, {} skipped on errors\n\n",
             self.events_read, self.events_skipped
         );
-        let mut paths = Table::new(&["path", "visited", "passed", "failed", "errors", "efficiency"]);
+        let mut paths = Table::new(&[
+            "path",
+            "visited",
+            "passed",
+            "failed",
+            "errors",
+            "efficiency",
+        ]);
         for p in &self.paths {
             paths.row(vec![
                 p.name.clone(),
@@ -80,7 +87,9 @@ impl TrigReport {
             ]);
         }
         out.push_str(&paths.render());
-        let mut modules = Table::new(&["path", "module", "type", "visited", "passed", "failed", "errors"]);
+        let mut modules = Table::new(&[
+            "path", "module", "type", "visited", "passed", "failed", "errors",
+        ]);
         for p in &self.paths {
             for m in &p.modules {
                 modules.row(vec![
@@ -99,7 +108,11 @@ impl TrigReport {
         if !self.end_modules.is_empty() {
             let mut end = Table::new(&["end-path module", "type", "events"]);
             for m in &self.end_modules {
-                end.row(vec![m.label.clone(), m.type_name.clone(), m.events.to_string()]);
+                end.row(vec![
+                    m.label.clone(),
+                    m.type_name.clone(),
+                    m.events.to_string(),
+                ]);
             }
             out.push('\n');
             out.push_str(&end.render());

@@ -1,0 +1,228 @@
+//! End-to-end tests of the `hh4b` binary on its configs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hh4b(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hh4b"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("hh4b runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn generate(dir: &Path, process: &str, events: u32, threads: u32) -> PathBuf {
+    let file = dir.join(format!("{process}-{events}-{threads}.parquet"));
+    let o = hh4b(&[
+        "generate",
+        "--process",
+        process,
+        "-n",
+        &events.to_string(),
+        "--seed",
+        "7",
+        "-o",
+        file.to_str().unwrap(),
+        "--threads",
+        &threads.to_string(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    file
+}
+
+#[test]
+fn skim_is_identical_for_one_and_two_threads_and_reports_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut skims = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}"));
+        let o = hh4b(&[
+            "run",
+            "configs/skim.toml",
+            "--threads",
+            threads,
+            "-s",
+            "source.events=3000",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let printed = text(&o);
+        assert!(
+            printed.contains("TrigReport: 3000 events read"),
+            "{printed}"
+        );
+        assert!(printed.contains("TimeReport:"), "{printed}");
+        let trig: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("trig_report.json")).unwrap()).unwrap();
+        assert_eq!(trig["events_read"], 3000);
+        let time: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("time_report.json")).unwrap()).unwrap();
+        assert_eq!(time["modules"][0]["label"], "source");
+        skims.push(std::fs::read(out.join("skim.parquet")).unwrap());
+    }
+    assert!(skims[0].len() > 1000);
+    assert!(skims[0] == skims[1], "skims differ between 1 and 2 threads");
+}
+
+#[test]
+fn validate_names_every_mistake_with_its_module() {
+    let o = hh4b(&["validate", "tests/configs/bad_names.toml"]);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("module 'ht' (Cut): unknown parameter 'colum' (did you mean 'column'?)"),
+        "{t}"
+    );
+    assert!(
+        t.contains("module 'jets' (AntiKtt): unknown module type 'AntiKtt'"),
+        "{t}"
+    );
+    assert!(t.contains("module 'busy' (Cut): consumes column 'nparticles.n', which neither the source nor any producer provides"), "{t}");
+    let o = hh4b(&["validate", "configs/skim.toml"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn generate_gives_the_same_bytes_for_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = std::fs::read(generate(dir.path(), "qcd", 700, 1)).unwrap();
+    let b = std::fs::read(generate(dir.path(), "qcd", 700, 2)).unwrap();
+    assert!(a == b);
+}
+
+fn parquet_skim(dir: &Path, input: &Path, extra: &[&str]) -> (Output, PathBuf) {
+    let out = dir.join("out");
+    let config = dir.join("read.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[process]\nname = 'read'\nbatch_size = 100\n[source]\ntype = 'ParquetSource'\nfiles = [{:?}]\n\
+             [modules.ht]\ntype = 'Cut'\ncolumn = 'pfcand_sum_HT'\nmin = 100.0\n\
+             [modules.skim]\ntype = 'ParquetOutput'\nfile = 'skim.parquet'\nselect_events = ['p']\n\
+             [paths]\np = ['ht']\n[endpaths]\ne = ['skim']\n",
+            input.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let mut args = vec![
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    (hh4b(&args), out)
+}
+
+#[test]
+fn parquet_round_trip_and_bad_files_give_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = generate(dir.path(), "hh4b", 500, 1);
+    let (o, out) = parquet_skim(dir.path(), &input, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(out.join("skim.parquet").exists());
+
+    // A truncated file: the footer is gone.
+    let bytes = std::fs::read(&input).unwrap();
+    let truncated = dir.path().join("truncated.parquet");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    let (o, out) = parquet_skim(dir.path(), &truncated, &["-s", "process.name=x"]);
+    let t = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        t.contains("truncated.parquet is not a readable Parquet file"),
+        "{t}"
+    );
+    assert!(!t.contains("panicked") && !t.contains("backtrace"), "{t}");
+    assert_eq!(t.trim().lines().count(), 1, "{t}");
+    assert!(!out.join("skim.parquet").exists());
+
+    // Corrupted data pages: the job fails mid-run and leaves no output behind.
+    let mut corrupt = bytes.clone();
+    for b in &mut corrupt[bytes.len() / 4..bytes.len() / 2] {
+        *b = 0x5a;
+    }
+    let corrupted = dir.path().join("corrupted.parquet");
+    std::fs::write(&corrupted, &corrupt).unwrap();
+    std::fs::remove_dir_all(&out).ok();
+    let (o, out) = parquet_skim(dir.path(), &corrupted, &[]);
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(t.contains("corrupted.parquet, row group"), "{t}");
+    assert!(!t.contains("panicked"), "{t}");
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.flatten().map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn missing_and_mistyped_columns_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = generate(dir.path(), "ttbar", 50, 1);
+    let config = dir.path().join("c.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[process]\nname = 'c'\n[source]\ntype = 'ParquetSource'\nfiles = [{:?}]\ncolumns = ['part_px', 'part_energyy']\n\
+             [modules.byname]\ntype = 'Cut'\ncolumn = 'process'\nmin = 1.0\n[paths]\np = ['byname']\n",
+            input.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let t = text(&hh4b(&["validate", config.to_str().unwrap()]));
+    assert!(
+        t.contains("has no column 'part_energyy' (did you mean 'part_energy'?)"),
+        "{t}"
+    );
+    std::fs::write(
+        &config,
+        format!(
+            "[process]\nname = 'c'\n[source]\ntype = 'ParquetSource'\nfiles = [{:?}]\n\
+             [modules.byname]\ntype = 'Cut'\ncolumn = 'process'\nmin = 1.0\n[paths]\np = ['byname']\n",
+            input.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let t = text(&hh4b(&["validate", config.to_str().unwrap()]));
+    assert!(
+        t.contains(
+            "module 'byname' (Cut): consumes column 'process' as a numeric scalar, but it is Utf8"
+        ),
+        "{t}"
+    );
+}
+
+#[test]
+fn describe_lists_types_and_documents_parameters() {
+    let t = text(&hh4b(&["describe"]));
+    for name in [
+        "ToySource",
+        "ParquetSource",
+        "Cut",
+        "Multiplicity",
+        "ColumnSummary",
+        "ParquetOutput",
+    ] {
+        assert!(t.contains(name), "{t}");
+    }
+    let t = text(&hh4b(&["describe", "ParquetOutput"]));
+    assert!(
+        t.contains("zstd_level") && t.contains("3") && t.contains("select_events"),
+        "{t}"
+    );
+    let o = hh4b(&["describe", "Cutt"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("did you mean 'Cut'?"));
+}
