@@ -1,6 +1,6 @@
 //! Column declarations: what a module reads and what it writes.
 
-use arrow::datatypes::{DataType, Field};
+use arrow::datatypes::{DataType, Field, FieldRef};
 use std::sync::Arc;
 
 /// The type a module expects a consumed column to have.
@@ -106,7 +106,12 @@ impl ProductSpec {
 
 /// `List<item>` with a nullable item field named "item", as the framework writes jagged columns.
 pub fn list_of(item: DataType) -> DataType {
-    DataType::List(Arc::new(Field::new("item", item, true)))
+    DataType::List(item_field(item))
+}
+
+/// The item field of the framework's list columns.
+pub fn item_field(item: DataType) -> FieldRef {
+    Arc::new(Field::new("item", item, true))
 }
 
 /// Whether two types are the same up to list item names and nullability.

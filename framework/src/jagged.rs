@@ -1,6 +1,6 @@
 //! Zero-copy access to jagged (per-event list) columns, and a fast builder for new ones.
 
-use crate::column::list_of;
+use crate::column::item_field;
 use crate::error::ColumnError;
 use arrow::array::{Array, ArrayRef, ArrowPrimitiveType, ListArray, PrimitiveArray};
 use arrow::buffer::{NullBuffer, OffsetBuffer, ScalarBuffer};
@@ -119,11 +119,12 @@ impl<P: ArrowPrimitiveType> JaggedBuilder<P> {
     pub fn finish(self) -> ArrayRef {
         let values = PrimitiveArray::<P>::new(ScalarBuffer::from(self.values), None);
         let offsets = OffsetBuffer::new(ScalarBuffer::from(self.offsets));
-        let field = match list_of(P::DATA_TYPE) {
-            arrow::datatypes::DataType::List(f) => f,
-            _ => unreachable!("list_of always returns a List"),
-        };
-        Arc::new(ListArray::new(field, offsets, Arc::new(values), None))
+        Arc::new(ListArray::new(
+            item_field(P::DATA_TYPE),
+            offsets,
+            Arc::new(values),
+            None,
+        ))
     }
 }
 

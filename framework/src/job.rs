@@ -185,6 +185,12 @@ impl Job {
             .as_ref()
             .map(|s| s.schema().fields().iter().cloned().collect())
             .unwrap_or_default();
+        let source_columns: Vec<String> = available.iter().map(|f| f.name().clone()).collect();
+        let origin = source.as_ref().map(|s| s.origin()).unwrap_or_default();
+        let where_from = |column: &str| match source_columns.iter().any(|c| c == column) {
+            true => format!(" in {origin}"),
+            false => String::new(),
+        };
         let mut producer_of: HashMap<String, usize> = HashMap::new();
         let mut nodes: Vec<Node> = Vec::new();
         let mut node_of_label: HashMap<String, usize> = HashMap::new();
@@ -236,6 +242,7 @@ impl Job {
                 consumes,
                 &available,
                 &producer_of,
+                &where_from,
                 &mut column_errors,
             );
         }
@@ -321,7 +328,8 @@ impl Job {
                         &consumes,
                         &trigger_fields,
                         &producer_of,
-                        &mut errors,
+                        &where_from,
+                        &mut column_errors,
                     );
                     (
                         consumes.into_iter().map(|c| c.name).collect(),
@@ -334,7 +342,7 @@ impl Job {
                         &place,
                         keys.columns.as_deref(),
                         &trigger_fields,
-                        &mut errors,
+                        &mut column_errors,
                     );
                     let names: Vec<String> = fields.iter().map(|f| f.name().clone()).collect();
                     let deps = dedup(
@@ -457,6 +465,7 @@ fn check_consumes(
     consumes: &[ColumnSpec],
     available: &[FieldRef],
     producer_of: &HashMap<String, usize>,
+    where_from: &dyn Fn(&str) -> String,
     errors: &mut Vec<ConfigError>,
 ) -> Vec<usize> {
     let mut deps = Vec::new();
@@ -476,10 +485,11 @@ fn check_consumes(
             Some(f) if !c.ty.accepts(f.data_type()) => errors.push(ConfigError::new(
                 place,
                 format!(
-                    "consumes column '{}' as {}, but it is {}",
+                    "consumes column '{}' as {}, but it is {}{}",
                     c.name,
                     c.ty,
-                    type_name(f.data_type())
+                    type_name(f.data_type()),
+                    where_from(&c.name)
                 ),
             )),
             Some(_) => deps.extend(producer_of.get(&c.name).copied()),

@@ -122,6 +122,10 @@ pub trait Source: Send {
     fn schema(&self) -> SchemaRef;
     /// The number of events it will deliver, if known (for the progress bar).
     fn total_events(&self) -> Option<u64>;
+    /// Where its events come from, for messages ("data/a.parquet and 3 more files").
+    fn origin(&self) -> String {
+        "the source".to_string()
+    }
     /// The next batch of at most `max_rows` events, or `None` at the end.
     ///
     /// Batch boundaries must not depend on the thread count: they are part of what makes
