@@ -8,6 +8,8 @@ use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod stats_cli;
+
 /// Streaming event processing for the jet-free HH→4b analysis.
 #[derive(Parser)]
 #[command(name = "hh4b", version, about)]
@@ -51,6 +53,11 @@ enum Command {
         /// A module type name.
         r#type: Option<String>,
     },
+    /// Statistics: Asimov significance and the κλ scan of the paper's tables.
+    Stats {
+        #[command(subcommand)]
+        command: stats_cli::StatsCommand,
+    },
     /// Writes toy events of one process to a Parquet file.
     Generate {
         /// hh4b, h1h2, zz4b, zh4b, qcd or ttbar.
@@ -66,6 +73,21 @@ enum Command {
         #[arg(short = 'o', long)]
         output: PathBuf,
         /// Threads generating events (the file is the same for any number).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Fits (m1, m2) per row of a Parquet file of classifier scores (136 or 138 per row):
+    /// writes m1, m2, status, chi2, maxbin_m1, maxbin_m2.
+    FitMasses {
+        /// Input Parquet file with one list column of scores per event.
+        input: PathBuf,
+        /// Output Parquet file.
+        #[arg(short = 'o', long)]
+        output: PathBuf,
+        /// The scores column.
+        #[arg(long, default_value = hh4b_modules::massfit::fit_masses::DEFAULT_COLUMN)]
+        column: String,
+        /// Worker threads (0 = one per core; the output is the same for any number).
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
@@ -113,6 +135,7 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Describe { r#type } => describe(r#type.as_deref()),
+        Command::Stats { command } => stats_cli::execute(command),
         Command::Generate {
             process,
             events,
@@ -120,7 +143,25 @@ fn execute(command: Command) -> Result<()> {
             output,
             threads,
         } => generate(&process, events, seed, &output, threads),
+        Command::FitMasses {
+            input,
+            output,
+            column,
+            threads,
+        } => fit_masses(&input, &output, &column, threads),
     }
+}
+
+fn fit_masses(input: &Path, output: &Path, column: &str, threads: usize) -> Result<()> {
+    let s = hh4b_modules::massfit::fit_masses::fit_masses(input, output, column, threads, true)?;
+    let statuses: Vec<String> = s.statuses.iter().map(|(k, n)| format!("{k} {n}")).collect();
+    println!(
+        "fitted {} rows ({}); wrote {}",
+        s.rows,
+        statuses.join(", "),
+        s.output.display()
+    );
+    Ok(())
 }
 
 fn print_warnings(warnings: &[String]) {

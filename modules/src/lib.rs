@@ -1,9 +1,16 @@
 //! Physics and I/O modules of hh4b, and the registry that names them for configs.
 
+pub mod btag;
 pub mod column_summary;
 pub mod cut;
+pub mod histograms;
 pub mod io;
+pub mod jets;
+pub mod massfit;
 pub mod multiplicity;
+pub mod onnx;
+pub mod plot;
+pub mod trigger;
 
 use hh4b_framework::Registry;
 
@@ -13,8 +20,22 @@ pub fn registry() -> Registry {
     r.add_source::<io::ParquetSource>();
     r.add_source::<io::ToySource>();
     r.add_producer::<multiplicity::Multiplicity>();
+    r.add_producer::<jets::AntiKt>();
+    r.add_producer::<jets::CambridgeAachen>();
+    r.add_producer::<jets::Kt>();
+    r.add_producer::<btag::SophonAK4>();
+    r.add_producer::<massfit::MassFit>();
+    r.add_producer::<massfit::MassEnsemble>();
+    r.add_producer::<massfit::DiagonalCorrection>();
     r.add_filter::<cut::Cut>();
+    r.add_filter::<trigger::FourJet>();
+    r.add_filter::<trigger::BTagCount>();
+    r.add_filter::<trigger::BoostedTrigger>();
     r.add_analyzer::<column_summary::ColumnSummary>();
+    r.add_analyzer::<massfit::DiagonalCorrectionDerive>();
+    r.add_analyzer::<histograms::MassPlane>();
+    r.add_analyzer::<histograms::SummedProbability>();
+    r.add_analyzer::<histograms::Histogram1D>();
     r.add_output::<io::ParquetOutput>();
     r
 }

@@ -221,6 +221,18 @@ impl Source for ParquetSource {
         Some(self.total)
     }
 
+    fn origin(&self) -> String {
+        let first = self
+            .files
+            .first()
+            .map(|f| f.path.display().to_string())
+            .unwrap_or_default();
+        match self.files.len() {
+            0 | 1 => first,
+            n => format!("{first} and {} more files", n - 1),
+        }
+    }
+
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
         loop {
             let Some(file) = self.files.get(self.file) else {

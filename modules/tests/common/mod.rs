@@ -1,0 +1,16 @@
+//! Helpers shared by the integration tests of the ONNX runner and the SophonAK4 tagger.
+
+use std::path::PathBuf;
+
+/// A model in `../shared/models` beside the workspace; panics with a clear message if absent.
+pub fn shared_model(name: &str) -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/models")
+        .join(name);
+    assert!(
+        path.exists(),
+        "model {} is missing: these tests need ../shared/models beside the workspace",
+        path.display()
+    );
+    path
+}
