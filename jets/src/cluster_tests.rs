@@ -3,15 +3,6 @@
 use super::*;
 use crate::definition::Algorithm;
 
-fn particle(pt: f64, rap: f64, phi: f64) -> PseudoJet {
-    PseudoJet::new(
-        pt * phi.cos(),
-        pt * phi.sin(),
-        pt * rap.sinh(),
-        pt * rap.cosh(),
-    )
-}
-
 #[test]
 fn empty_input_gives_no_jets() {
     let def = JetDefinition::new(Algorithm::AntiKt, 0.4).unwrap();
@@ -23,7 +14,7 @@ fn empty_input_gives_no_jets() {
 fn nan_input_is_named() {
     let def = JetDefinition::new(Algorithm::AntiKt, 0.4).unwrap();
     let p = [
-        particle(1.0, 0.0, 0.0),
+        PseudoJet::massless(1.0, 0.0, 0.0),
         PseudoJet::new(f64::NAN, 0.0, 0.0, 1.0),
     ];
     let err = ClusterSequence::new(&p, &def).unwrap_err();
@@ -34,12 +25,12 @@ fn nan_input_is_named() {
 fn pairs_closer_than_r_merge_and_far_ones_do_not() {
     let def = JetDefinition::new(Algorithm::AntiKt, 0.4).unwrap();
     let p = [
-        particle(100.0, 0.0, 0.0),
-        particle(10.0, 0.3, 0.0),
+        PseudoJet::massless(100.0, 0.0, 0.0),
+        PseudoJet::massless(10.0, 0.3, 0.0),
         // At exactly ΔR = R the beam wins (strict ΔR² < R²): 0.4 is exact in rapidity
         // only up to rounding, so use a distance clearly outside.
-        particle(10.0, 0.0, 0.41),
-        particle(50.0, 2.0, 3.0),
+        PseudoJet::massless(10.0, 0.0, 0.41),
+        PseudoJet::massless(50.0, 2.0, 3.0),
     ];
     let seq = ClusterSequence::new(&p, &def).unwrap();
     let jets = seq.inclusive_jets(0.0);
@@ -57,7 +48,10 @@ fn pairs_closer_than_r_merge_and_far_ones_do_not() {
 #[test]
 fn parents_are_ordered_harder_first() {
     let def = JetDefinition::new(Algorithm::CambridgeAachen, 1.0).unwrap();
-    let p = [particle(1.0, 0.0, 0.0), particle(5.0, 0.1, 0.0)];
+    let p = [
+        PseudoJet::massless(1.0, 0.0, 0.0),
+        PseudoJet::massless(5.0, 0.1, 0.0),
+    ];
     let seq = ClusterSequence::new(&p, &def).unwrap();
     let jets = seq.inclusive_jets(0.0);
     assert_eq!(seq.parents(jets[0]), Some((1, 0)));
@@ -80,7 +74,11 @@ fn tiled_search_equals_brute_force() {
             let p: Vec<PseudoJet> = (0..150)
                 .map(|_| {
                     let pt = 0.5 + 100.0 * uniform().powi(4);
-                    particle(pt, 8.0 * uniform() - 4.0, std::f64::consts::TAU * uniform())
+                    PseudoJet::massless(
+                        pt,
+                        8.0 * uniform() - 4.0,
+                        std::f64::consts::TAU * uniform(),
+                    )
                 })
                 .collect();
             let def = JetDefinition::new(alg, r).unwrap();

@@ -24,6 +24,16 @@ impl PseudoJet {
         PseudoJet { px, py, pz, e }
     }
 
+    /// A massless four-momentum from transverse momentum, rapidity and azimuth.
+    pub fn massless(pt: f64, rap: f64, phi: f64) -> Self {
+        PseudoJet::new(
+            pt * phi.cos(),
+            pt * phi.sin(),
+            pt * rap.sinh(),
+            pt * rap.cosh(),
+        )
+    }
+
     /// Squared transverse momentum, computed as FastJet does (px² + py²).
     pub fn pt2(&self) -> f64 {
         self.px * self.px + self.py * self.py

@@ -64,26 +64,23 @@ impl SoftDrop {
 mod tests {
     use super::*;
 
-    fn particle(pt: f64, rap: f64, phi: f64) -> PseudoJet {
-        PseudoJet::new(
-            pt * phi.cos(),
-            pt * phi.sin(),
-            pt * rap.sinh(),
-            pt * rap.cosh(),
-        )
-    }
-
     #[test]
     fn a_soft_wide_branch_is_dropped() {
-        let hard = [particle(100.0, 0.0, 0.0), particle(60.0, 0.05, 0.05)];
-        let soft = particle(5.0, 0.5, 0.3);
+        let hard = [
+            PseudoJet::massless(100.0, 0.0, 0.0),
+            PseudoJet::massless(60.0, 0.05, 0.05),
+        ];
+        let soft = PseudoJet::massless(5.0, 0.5, 0.3);
         let groomed = SoftDrop::CMS.groom(&[hard[0], hard[1], soft]).unwrap();
         assert_eq!(groomed, hard[0].add(&hard[1]));
     }
 
     #[test]
     fn without_a_passing_split_one_particle_remains() {
-        let p = [particle(100.0, 0.0, 0.0), particle(5.0, 0.2, 0.0)];
+        let p = [
+            PseudoJet::massless(100.0, 0.0, 0.0),
+            PseudoJet::massless(5.0, 0.2, 0.0),
+        ];
         assert_eq!(SoftDrop::CMS.groom(&p).unwrap(), p[0]);
         assert_eq!(SoftDrop::CMS.groom(&[]).unwrap(), PseudoJet::default());
     }
@@ -91,13 +88,19 @@ mod tests {
     #[test]
     fn the_cut_is_strict() {
         // z = 10 / (90 + 10) = 0.1 exactly: not above the cut, so the soft one is dropped.
-        let p = [particle(90.0, 0.0, 0.0), particle(10.0, 0.3, 0.0)];
+        let p = [
+            PseudoJet::massless(90.0, 0.0, 0.0),
+            PseudoJet::massless(10.0, 0.3, 0.0),
+        ];
         let z = p[1].pt() / (p[0].pt() + p[1].pt());
         let groomed = SoftDrop::CMS.groom(&p).unwrap();
         if z == 0.1 {
             assert_eq!(groomed, p[0]);
         }
-        let p = [particle(89.0, 0.0, 0.0), particle(11.0, 0.3, 0.0)];
+        let p = [
+            PseudoJet::massless(89.0, 0.0, 0.0),
+            PseudoJet::massless(11.0, 0.3, 0.0),
+        ];
         assert_eq!(SoftDrop::CMS.groom(&p).unwrap(), p[0].add(&p[1]));
     }
 }

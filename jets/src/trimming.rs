@@ -41,21 +41,12 @@ impl Trimming {
 mod tests {
     use super::*;
 
-    fn particle(pt: f64, rap: f64, phi: f64) -> PseudoJet {
-        PseudoJet::new(
-            pt * phi.cos(),
-            pt * phi.sin(),
-            pt * rap.sinh(),
-            pt * rap.cosh(),
-        )
-    }
-
     #[test]
     fn soft_subjets_are_removed() {
         let p = [
-            particle(100.0, 0.0, 0.0),
-            particle(80.0, 0.5, 0.0),
-            particle(2.0, -0.4, 0.4),
+            PseudoJet::massless(100.0, 0.0, 0.0),
+            PseudoJet::massless(80.0, 0.5, 0.0),
+            PseudoJet::massless(2.0, -0.4, 0.4),
         ];
         let jet = p.iter().fold(PseudoJet::default(), |s, q| s.add(q));
         let trimmed = Trimming::CMS.trim(&jet, &p).unwrap();

@@ -125,15 +125,6 @@ mod tests {
     use super::*;
     use hh4b_jets::Algorithm;
 
-    fn particle(pt: f64, rap: f64, phi: f64) -> PseudoJet {
-        PseudoJet::new(
-            pt * phi.cos(),
-            pt * phi.sin(),
-            pt * rap.sinh(),
-            pt * rap.cosh(),
-        )
-    }
-
     fn spec(flavour: bool) -> EventSpec {
         EventSpec {
             definition: JetDefinition::new(Algorithm::AntiKt, 0.4).unwrap(),
@@ -148,11 +139,14 @@ mod tests {
     #[test]
     fn ghosts_tag_jets_without_changing_them() {
         let p = [
-            particle(80.0, 0.0, 1.0),
-            particle(20.0, 0.1, 1.1),
-            particle(40.0, 1.5, 4.0),
+            PseudoJet::massless(80.0, 0.0, 1.0),
+            PseudoJet::massless(20.0, 0.1, 1.1),
+            PseudoJet::massless(40.0, 1.5, 4.0),
         ];
-        let b = [particle(50.0, 0.05, 1.05), particle(30.0, -3.0, 2.0)];
+        let b = [
+            PseudoJet::massless(50.0, 0.05, 1.05),
+            PseudoJet::massless(30.0, -3.0, 2.0),
+        ];
         let plain = spec(false).jets(&p, &b).unwrap();
         let tagged = spec(true).jets(&p, &b).unwrap();
         assert_eq!(plain.p4, tagged.p4);
@@ -163,7 +157,7 @@ mod tests {
 
     #[test]
     fn a_nan_ghost_is_told_apart_from_a_nan_particle() {
-        let p = [particle(80.0, 0.0, 1.0)];
+        let p = [PseudoJet::massless(80.0, 0.0, 1.0)];
         let b = [PseudoJet::new(f64::NAN, 0.0, 0.0, 1.0)];
         match spec(true).jets(&p, &b) {
             Err(BadInput::NonFinite { ghost, index }) => assert!(ghost && index == 0),
