@@ -7,9 +7,11 @@
 //! CPU time per event (on a shared machine, time spent descheduled would swamp wall-clock
 //! numbers): AK4 (anti-kt 0.4, pT > 15), AK8 (anti-kt 0.8, pT > 150), and AK8 with trimming.
 
-use arrow::array::{Array, Float32Array, ListArray};
 use hh4b_jets::{Algorithm, ClusterSequence, JetDefinition, PseudoJet, Trimming};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+#[path = "../tests/common/particles.rs"]
+mod particles;
+use particles::read_particles;
 
 /// `struct timespec` of Linux on 64-bit targets.
 #[repr(C)]
@@ -30,47 +32,6 @@ fn thread_cpu_seconds() -> f64 {
     let rc = unsafe { clock_gettime(3, &mut ts) };
     assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
     ts.sec as f64 + ts.nsec as f64 * 1e-9
-}
-
-fn read(path: &str) -> Vec<Vec<PseudoJet>> {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(|b| b.build())
-        .unwrap_or_else(|e| panic!("{path}: {e}"));
-    let mut events = Vec::new();
-    for batch in reader {
-        let batch = batch.unwrap_or_else(|e| panic!("{path}: {e}"));
-        let lists: Vec<&ListArray> = ["part_px", "part_py", "part_pz", "part_energy"]
-            .iter()
-            .map(|c| {
-                batch
-                    .column_by_name(c)
-                    .and_then(|a| a.as_any().downcast_ref())
-                    .unwrap_or_else(|| panic!("{path}: no List<Float32> column {c}"))
-            })
-            .collect();
-        for row in 0..batch.num_rows() {
-            let v: Vec<Float32Array> = lists
-                .iter()
-                .map(|l| {
-                    l.value(row)
-                        .as_any()
-                        .downcast_ref::<Float32Array>()
-                        .unwrap()
-                        .clone()
-                })
-                .collect();
-            events.push(
-                (0..v[0].len())
-                    .map(|i| {
-                        let c = |k: usize| v[k].value(i) as f64;
-                        PseudoJet::new(c(0), c(1), c(2), c(3))
-                    })
-                    .collect(),
-            );
-        }
-    }
-    events
 }
 
 /// Best-of-`rounds` µs per event of `work` over all events; also returns a checksum (number of
@@ -104,7 +65,7 @@ fn main() {
     let rounds = args
         .get(2)
         .map_or(5, |r| r.parse().expect("ROUNDS is a number"));
-    let events = read(path);
+    let events = read_particles(path);
     let ak4 = JetDefinition::new(Algorithm::AntiKt, 0.4).unwrap();
     let ak8 = JetDefinition::new(Algorithm::AntiKt, 0.8).unwrap();
     let (t4, n4) = time(&events, rounds, |e| cluster(e, &ak4, 15.0));

@@ -2,12 +2,13 @@
 //! `jets/scripts/fastjet_reference.py`): the same jets with the same constituents, and
 //! pT, η, φ, m (and the groomed masses) equal to 1e-5 relative.
 
-use arrow::array::{Array, Float32Array, ListArray};
 use hh4b_jets::{Algorithm, ClusterSequence, JetDefinition, PseudoJet, SoftDrop, Trimming};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
+
+mod common;
+use common::particles::read_particles;
 
 #[derive(Deserialize)]
 struct Fixture {
@@ -39,47 +40,8 @@ fn fixture_dir() -> &'static Path {
 
 /// The particles of every fixture event, as the float32 values FastJet was given.
 fn particles() -> Vec<Vec<PseudoJet>> {
-    let file = std::fs::File::open(fixture_dir().join("fastjet_particles.parquet")).unwrap();
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .unwrap()
-        .build()
-        .unwrap();
-    let mut events = Vec::new();
-    for batch in reader {
-        let batch = batch.unwrap();
-        let lists: Vec<&ListArray> = ["part_px", "part_py", "part_pz", "part_energy"]
-            .iter()
-            .map(|c| {
-                batch
-                    .column_by_name(c)
-                    .unwrap()
-                    .as_any()
-                    .downcast_ref()
-                    .unwrap()
-            })
-            .collect();
-        for row in 0..batch.num_rows() {
-            let v: Vec<Float32Array> = lists
-                .iter()
-                .map(|l| {
-                    l.value(row)
-                        .as_any()
-                        .downcast_ref::<Float32Array>()
-                        .unwrap()
-                        .clone()
-                })
-                .collect();
-            events.push(
-                (0..v[0].len())
-                    .map(|i| {
-                        let c = |k: usize| v[k].value(i) as f64;
-                        PseudoJet::new(c(0), c(1), c(2), c(3))
-                    })
-                    .collect(),
-            );
-        }
-    }
-    events
+    let path = fixture_dir().join("fastjet_particles.parquet");
+    read_particles(path.to_str().expect("the fixture path is UTF-8"))
 }
 
 fn algorithm(code: u32) -> Algorithm {

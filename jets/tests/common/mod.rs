@@ -1,0 +1,3 @@
+//! Helpers shared by the tests (and the benchmark example).
+
+pub mod particles;
