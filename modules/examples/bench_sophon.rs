@@ -12,7 +12,7 @@ mod sophon_jets;
 
 use hh4b_framework::harness::{configure, produce};
 use hh4b_modules::btag::SophonAK4;
-use hh4b_modules::btag::features::{EventParticles, JetAxis, jet_inputs, ordered_constituents};
+use hh4b_modules::btag::features::{JetAxis, jet_inputs, ordered_constituents};
 use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, profile_items};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -82,18 +82,7 @@ fn print_profile(jets: &[sophon_jets::ReferenceJet], model: &std::path::Path, ba
     let items: Vec<SequenceItem> = jets
         .iter()
         .filter_map(|j| {
-            let parts = EventParticles {
-                px: &j.part_px,
-                py: &j.part_py,
-                pz: &j.part_pz,
-                energy: &j.part_energy,
-                charge: &j.part_charge,
-                pid: &j.part_pid,
-                d0val: &j.part_d0val,
-                d0err: &j.part_d0err,
-                dzval: &j.part_dzval,
-                dzerr: &j.part_dzerr,
-            };
+            let parts = j.particles();
             let all: Vec<usize> = (0..parts.len()).collect();
             let order = ordered_constituents(&parts, &all, 128);
             let axis = JetAxis {

@@ -10,7 +10,7 @@ use hh4b_framework::arrow::array::{Array, FixedSizeListArray, Float32Array, List
 use hh4b_framework::arrow::datatypes::Float32Type;
 use hh4b_framework::harness::{configure, produce};
 use hh4b_framework::{EventBatch, Producer};
-use hh4b_modules::btag::features::{EventParticles, JetAxis, jet_inputs, ordered_constituents};
+use hh4b_modules::btag::features::{JetAxis, jet_inputs, ordered_constituents};
 use hh4b_modules::btag::{SophonAK4, flavour_scores};
 use sophon_jets::{ReferenceJet, events, read_jets};
 use std::path::PathBuf;
@@ -54,18 +54,7 @@ fn features_match_the_reference_script() {
     let jets = reference();
     let mut worst = 0.0f32;
     for (n, j) in jets.iter().enumerate() {
-        let parts = EventParticles {
-            px: &j.part_px,
-            py: &j.part_py,
-            pz: &j.part_pz,
-            energy: &j.part_energy,
-            charge: &j.part_charge,
-            pid: &j.part_pid,
-            d0val: &j.part_d0val,
-            d0err: &j.part_d0err,
-            dzval: &j.part_dzval,
-            dzerr: &j.part_dzerr,
-        };
+        let parts = j.particles();
         let all: Vec<usize> = (0..parts.len()).collect();
         let order = ordered_constituents(&parts, &all, 128);
         assert_eq!(order, j.order, "jet {n}: constituent order");

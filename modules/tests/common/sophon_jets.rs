@@ -5,6 +5,7 @@
 
 use hh4b_framework::EventBatch;
 use hh4b_framework::harness::BatchBuilder;
+use hh4b_modules::btag::features::EventParticles;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -66,6 +67,24 @@ pub struct ReferenceJet {
     /// onnxruntime's 32 probabilities.
     #[serde(default)]
     pub probs: Vec<f32>,
+}
+
+impl ReferenceJet {
+    /// The jet's particles as the feature builder reads them.
+    pub fn particles(&self) -> EventParticles<'_> {
+        EventParticles {
+            px: &self.part_px,
+            py: &self.part_py,
+            pz: &self.part_pz,
+            energy: &self.part_energy,
+            charge: &self.part_charge,
+            pid: &self.part_pid,
+            d0val: &self.part_d0val,
+            d0err: &self.part_d0err,
+            dzval: &self.part_dzval,
+            dzerr: &self.part_dzerr,
+        }
+    }
 }
 
 fn refs<T>(v: &[Vec<T>]) -> Vec<&[T]> {
