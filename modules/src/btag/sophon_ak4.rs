@@ -27,7 +27,8 @@ use std::sync::Arc;
 /// Number of SophonAK4 output classes.
 pub const N_CLASSES: usize = 32;
 
-const PARTICLE_F32: [&str; 8] = [
+/// The float particle columns the tagger reads, in the order it reads them.
+pub const PARTICLE_F32: [&str; 8] = [
     "part_px",
     "part_py",
     "part_pz",

@@ -181,16 +181,7 @@ pub fn events(jets: &[ReferenceJet], per_event: usize) -> EventBatch {
         );
     }
     let mut b = BatchBuilder::new(groups.len());
-    let pnames = [
-        "part_px",
-        "part_py",
-        "part_pz",
-        "part_energy",
-        "part_d0val",
-        "part_d0err",
-        "part_dzval",
-        "part_dzerr",
-    ];
+    let pnames = hh4b_modules::btag::sophon_ak4::PARTICLE_F32;
     for (name, col) in pnames.iter().zip(&parts_f) {
         b = b.list_f32(name, &refs(col));
     }
