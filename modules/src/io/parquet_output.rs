@@ -4,7 +4,7 @@
 //! a crash or an error never leaves a truncated file that looks complete.
 
 use hh4b_framework::arrow::array::RecordBatch;
-use hh4b_framework::arrow::datatypes::SchemaRef;
+use hh4b_framework::arrow::datatypes::{Field, Schema, SchemaRef};
 use hh4b_framework::atomic_file::AtomicFile;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, Output};
 use parquet::arrow::ArrowWriter;
@@ -13,6 +13,7 @@ use parquet::file::properties::WriterProperties;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Parameters of [`ParquetOutput`] (the framework adds `select_events` and `columns`).
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
@@ -26,6 +27,9 @@ pub struct ParquetOutputParams {
     /// Events per row group.
     #[serde(default = "default_row_group")]
     pub row_group_size: usize,
+    /// Drop this prefix from column names in the file (`fit.` writes `fit.m1` as `m1`).
+    #[serde(default)]
+    pub strip_prefix: Option<String>,
 }
 
 fn default_level() -> i32 {
@@ -40,6 +44,9 @@ fn default_row_group() -> usize {
 pub struct ParquetOutput {
     path: PathBuf,
     properties: WriterProperties,
+    strip_prefix: Option<String>,
+    /// The schema as written, when columns are renamed.
+    renamed: Option<SchemaRef>,
     writer: Option<ArrowWriter<AtomicFile>>,
 }
 
@@ -66,6 +73,8 @@ impl Configurable for ParquetOutput {
         Ok(ParquetOutput {
             path: ctx.output_path(&p.file),
             properties,
+            strip_prefix: p.strip_prefix,
+            renamed: None,
             writer: None,
         })
     }
@@ -79,6 +88,31 @@ impl ParquetOutput {
 
 impl Output for ParquetOutput {
     fn open(&mut self, schema: SchemaRef) -> Result<(), ModuleError> {
+        let schema = match &self.strip_prefix {
+            None => schema,
+            Some(prefix) => {
+                let fields: Vec<Field> = schema
+                    .fields()
+                    .iter()
+                    .map(|f| {
+                        f.as_ref()
+                            .clone()
+                            .with_name(f.name().strip_prefix(prefix.as_str()).unwrap_or(f.name()))
+                    })
+                    .collect();
+                for (i, f) in fields.iter().enumerate() {
+                    if fields[..i].iter().any(|g| g.name() == f.name()) {
+                        return Err(self.fail(format!(
+                            "two columns are called '{}' once '{prefix}' is stripped",
+                            f.name()
+                        )));
+                    }
+                }
+                let renamed = Arc::new(Schema::new(fields));
+                self.renamed = Some(renamed.clone());
+                renamed
+            }
+        };
         if let Some(dir) = self.path.parent() {
             std::fs::create_dir_all(dir).map_err(|e| self.fail(e))?;
         }
@@ -90,8 +124,15 @@ impl Output for ParquetOutput {
     }
 
     fn write(&mut self, batch: &RecordBatch) -> Result<(), ModuleError> {
+        let renamed = match &self.renamed {
+            Some(schema) => Some(
+                RecordBatch::try_new(schema.clone(), batch.columns().to_vec())
+                    .map_err(|e| self.fail(e))?,
+            ),
+            None => None,
+        };
         let result = match &mut self.writer {
-            Some(w) => w.write(batch),
+            Some(w) => w.write(renamed.as_ref().unwrap_or(batch)),
             None => return Err(self.fail("written before it was opened")),
         };
         result.map_err(|e| self.fail(e))

@@ -1,20 +1,15 @@
 //! The stand-alone fitting job behind `hh4b fit-masses`: ParquetSource → MassFit →
-//! ParquetOutput, then the products renamed from `fit.m1` to `m1` so studies outside the
-//! framework read plain column names.
+//! ParquetOutput, which writes the products as `m1`, ... (not `fit.m1`) so studies outside
+//! the framework read plain column names.
 
 use crate::registry;
-use hh4b_framework::arrow::array::{Array, AsArray, RecordBatch, RecordBatchReader};
-use hh4b_framework::arrow::datatypes::{Field, Schema};
-use hh4b_framework::atomic_file::AtomicFile;
+use hh4b_framework::arrow::array::{Array, AsArray};
 use hh4b_framework::executor::{RunOptions, run};
 use hh4b_framework::{Config, FrameworkError, Job};
-use parquet::arrow::ArrowWriter;
+use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::basic::{Compression, ZstdLevel};
-use parquet::file::properties::WriterProperties;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// The scores column read when none is named.
 pub const DEFAULT_COLUMN: &str = "scores";
@@ -22,7 +17,7 @@ pub const DEFAULT_COLUMN: &str = "scores";
 /// The products written, in this order.
 pub const PRODUCTS: [&str; 6] = ["m1", "m2", "status", "chi2", "maxbin_m1", "maxbin_m2"];
 
-/// The label of the fit in the job (the prefix stripped from the output's columns).
+/// The label of the fit in the job (the prefix the output strips from its columns).
 const LABEL: &str = "fit";
 
 /// What a `fit-masses` run did.
@@ -50,6 +45,7 @@ pub fn job_config(input: &Path, column: &str, threads: usize, file: &str) -> Str
          [source]\ntype = \"ParquetSource\"\nfiles = [{input}]\ncolumns = [{col}]\n\
          [modules.{LABEL}]\ntype = \"MassFit\"\nscores = {col}\n\
          [modules.write]\ntype = \"ParquetOutput\"\nfile = {file}\ncolumns = [{columns}]\n\
+         strip_prefix = \"{LABEL}.\"\n\
          [paths]\nfit = [\"{LABEL}\"]\n[endpaths]\nwrite = [\"write\"]\n",
         input = quote(&input.to_string_lossy()),
         col = quote(column),
@@ -67,9 +63,6 @@ pub fn fit_masses(
     threads: usize,
     progress: bool,
 ) -> Result<FitMassesSummary, FrameworkError> {
-    let io = |what: &dyn std::fmt::Display, e: &dyn std::fmt::Display| {
-        FrameworkError::Io(format!("{what}: {e}"))
-    };
     let name = output
         .file_name()
         .ok_or_else(|| FrameworkError::Io(format!("{}: not a file name", output.display())))?
@@ -79,75 +72,46 @@ pub fn fit_masses(
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    // The job writes `fit.*` columns into a hidden work directory beside the output.
-    let work = dir.join(format!(".{name}.fit-masses"));
-    let text = job_config(input, column, threads, "fit.parquet");
-    let job = Job::build(Config::from_toml_str(&text)?, &registry(), work.clone())?;
+    let text = job_config(input, column, threads, &name);
+    let job = Job::build(
+        Config::from_toml_str(&text)?,
+        &registry(),
+        dir.to_path_buf(),
+    )?;
     let ran = run(
         job,
         &RunOptions {
             progress,
             no_report_files: true,
         },
-    )
-    .and_then(|_| strip_label(&work.join("fit.parquet"), output));
-    let cleaned = std::fs::remove_dir_all(&work);
-    let summary = ran?;
-    cleaned.map_err(|e| io(&work.display(), &e))?;
-    Ok(summary)
+    )?;
+    Ok(FitMassesSummary {
+        rows: ran.trig.events_read,
+        statuses: count_statuses(output)?,
+        output: output.to_path_buf(),
+    })
 }
 
-/// Copies `from` to `to` with the `fit.` prefix dropped from the column names, counting the
-/// statuses on the way.
-fn strip_label(from: &Path, to: &Path) -> Result<FitMassesSummary, FrameworkError> {
-    let fail = |path: &Path, e: &dyn std::fmt::Display| {
-        FrameworkError::Io(format!("{}: {e}", path.display()))
-    };
-    let file = std::fs::File::open(from).map_err(|e| fail(from, &e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(|b| b.with_batch_size(8192).build())
-        .map_err(|e| fail(from, &e))?;
-    let prefix = format!("{LABEL}.");
-    let fields: Vec<Field> = reader
-        .schema()
-        .fields()
-        .iter()
-        .map(|f| {
-            let plain = f.name().strip_prefix(&prefix).unwrap_or(f.name());
-            f.as_ref().clone().with_name(plain)
-        })
-        .collect();
-    let schema = Arc::new(Schema::new(fields));
-    let properties = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::default()))
-        .build();
-    let target = AtomicFile::create(to).map_err(|e| fail(to, &e))?;
-    let mut writer =
-        ArrowWriter::try_new(target, schema.clone(), Some(properties)).map_err(|e| fail(to, &e))?;
-    let mut summary = FitMassesSummary {
-        rows: 0,
-        statuses: BTreeMap::new(),
-        output: to.to_path_buf(),
-    };
+/// Rows per value of the `status` column of the written file.
+fn count_statuses(path: &Path) -> Result<BTreeMap<String, u64>, FrameworkError> {
+    let fail = |e: &dyn std::fmt::Display| FrameworkError::Io(format!("{}: {e}", path.display()));
+    let file = std::fs::File::open(path).map_err(|e| fail(&e))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fail(&e))?;
+    let index = builder.schema().index_of("status").map_err(|e| fail(&e))?;
+    let mask = ProjectionMask::roots(builder.parquet_schema(), [index]);
+    let reader = builder
+        .with_projection(mask)
+        .build()
+        .map_err(|e| fail(&e))?;
+    let mut statuses = BTreeMap::new();
     for batch in reader {
-        let batch = batch.map_err(|e| fail(from, &e))?;
-        let renamed = RecordBatch::try_new(schema.clone(), batch.columns().to_vec())
-            .map_err(|e| fail(to, &e))?;
-        if let Some(status) = renamed.column_by_name("status") {
-            let status = status.as_string::<i32>();
-            for i in (0..status.len()).filter(|&i| status.is_valid(i)) {
-                *summary
-                    .statuses
-                    .entry(status.value(i).to_string())
-                    .or_default() += 1;
-            }
+        let batch = batch.map_err(|e| fail(&e))?;
+        let status = batch.column(0).as_string::<i32>();
+        for i in (0..status.len()).filter(|&i| status.is_valid(i)) {
+            *statuses.entry(status.value(i).to_string()).or_default() += 1;
         }
-        summary.rows += renamed.num_rows() as u64;
-        writer.write(&renamed).map_err(|e| fail(to, &e))?;
     }
-    let target = writer.into_inner().map_err(|e| fail(to, &e))?;
-    target.commit().map_err(|e| fail(to, &e))?;
-    Ok(summary)
+    Ok(statuses)
 }
 
 #[cfg(test)]
