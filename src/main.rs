@@ -8,7 +8,11 @@ use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+mod btag_wp_cli;
+mod model_bench_cli;
+mod inspect_cli;
 mod stats_cli;
+mod yields_cli;
 
 /// Streaming event processing for the jet-free HH→4b analysis.
 #[derive(Parser)]
@@ -52,6 +56,29 @@ enum Command {
     Describe {
         /// A module type name.
         r#type: Option<String>,
+    },
+    /// SQL over ntuples (DataFusion): inline, from a file, or a named query of a config.
+    Yields(yields_cli::YieldsArgs),
+    /// Scans a discriminant threshold: yields per process, s, b, Z_A, the optimum, a PNG.
+    WpScan(yields_cli::WpScanArgs),
+    /// ROC curves scaled to yields for several strategies on one PNG, with Poisson bands.
+    Roc(yields_cli::RocArgs),
+    /// b-tag working points: B thresholds for target non-b mistag rates on toy jets with
+    /// hadron-flavour truth, as a table and a ROC PNG.
+    BtagWp(btag_wp_cli::BtagWpArgs),
+    /// Times an ONNX model on synthetic inputs (same loader and runner as the modules);
+    /// prints `ms_per_item = <value>`.
+    ModelBench(model_bench_cli::ModelBenchArgs),
+    /// Lists the columns, types and entries of a ROOT or Parquet file, then its first events.
+    Inspect {
+        /// A ROOT or Parquet file.
+        file: PathBuf,
+        /// Events to show.
+        #[arg(short = 'n', long, default_value_t = 3)]
+        events: usize,
+        /// The TTree of a ROOT file.
+        #[arg(long, default_value = "tree")]
+        tree: String,
     },
     /// Statistics: Asimov significance and the κλ scan of the paper's tables.
     Stats {
@@ -123,12 +150,20 @@ fn execute(command: Command) -> Result<()> {
         } => {
             set.extend(threads.map(|t| format!("process.threads={t}")));
             set.extend(max_events.map(|m| format!("process.max_events={m}")));
+            let origin = config.display().to_string();
             let config = Config::load(&config, &set)?;
             let out = out.unwrap_or_else(|| Path::new("out").join(&config.process.name));
-            run_job(config, out, quiet, false)
+            let analysis = yields_cli::analysis_section(&config, &origin)?;
+            let threads = config.process.threads;
+            run_job(config, out.clone(), quiet, false)?;
+            match analysis {
+                Some(analysis) => yields_cli::run_analysis(&analysis, &out, threads),
+                None => Ok(()),
+            }
         }
         Command::Validate { config: path, set } => {
             let config = Config::load(&path, &set)?;
+            yields_cli::analysis_section(&config, &path.display().to_string())?;
             let job = Job::build(config, &hh4b_modules::registry(), PathBuf::from("out"))?;
             print_warnings(&job.warnings);
             println!("{}: OK", path.display());
@@ -136,6 +171,12 @@ fn execute(command: Command) -> Result<()> {
         }
         Command::Describe { r#type } => describe(r#type.as_deref()),
         Command::Stats { command } => stats_cli::execute(command),
+        Command::Inspect { file, events, tree } => inspect_cli::inspect(&file, &tree, events),
+        Command::BtagWp(args) => btag_wp_cli::execute(args),
+        Command::ModelBench(args) => model_bench_cli::execute(args),
+        Command::Yields(args) => yields_cli::yields(args),
+        Command::WpScan(args) => yields_cli::wp_scan(args),
+        Command::Roc(args) => yields_cli::roc(args),
         Command::Generate {
             process,
             events,
@@ -254,6 +295,20 @@ fn describe(name: Option<&str>) -> Result<()> {
             "array of string".into(),
             "[]".into(),
             "Only events that passed any of these paths (all events if empty).".into(),
+        ]);
+    }
+    if m.kind == ModuleKind::Source {
+        t.row(vec![
+            "rename".into(),
+            "table of string".into(),
+            "{}".into(),
+            "New column names: { new = \"source column\" } (any source).".into(),
+        ]);
+        t.row(vec![
+            "cast".into(),
+            "table of string".into(),
+            "{}".into(),
+            "Column types after renaming: { column = \"int32\" }; lists cast their items.".into(),
         ]);
     }
     if m.kind == ModuleKind::Output {

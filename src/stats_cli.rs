@@ -4,8 +4,9 @@
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
+use hh4b_plot::{Axis, LineChart, Marker, Series, line_chart};
 use hh4b_stats::{
-    CountingLikelihood, NuisanceTreatment, ScanConfig, Scheme, SignalModel, YieldTable,
+    CountingLikelihood, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel, YieldTable,
     asimov_significance_rel, scan_kl,
 };
 use std::path::PathBuf;
@@ -48,6 +49,9 @@ pub enum StatsCommand {
         /// Scan points.
         #[arg(long, default_value_t = 100)]
         points: usize,
+        /// PNG of −2Δln L against κλ: this scan and one per scheme of the yields file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
 }
 
@@ -70,6 +74,7 @@ pub fn execute(command: StatsCommand) -> Result<()> {
             low,
             high,
             points,
+            plot,
         } => {
             let table = YieldTable::from_path(&yields)?;
             let base = match &scheme {
@@ -96,22 +101,13 @@ pub fn execute(command: StatsCommand) -> Result<()> {
                 signal: sig_unc.unwrap_or(base.signal),
                 background: bkg_unc.unwrap_or(base.background),
             };
-            let model = SignalModel::from_table(&table)?;
-            let likelihood = CountingLikelihood::asimov_sm(
-                model,
-                table.background,
-                &scheme,
-                NuisanceTreatment::default(),
-            )?;
-            let scan = scan_kl(
-                &likelihood,
-                &ScanConfig {
-                    low,
-                    high,
-                    points,
-                    ..ScanConfig::default()
-                },
-            )?;
+            let grid = ScanConfig {
+                low,
+                high,
+                points,
+                ..ScanConfig::default()
+            };
+            let scan = scan_scheme(&table, &scheme, &grid)?;
             let brackets: Vec<String> = scan
                 .intervals
                 .iter()
@@ -134,7 +130,64 @@ pub fn execute(command: StatsCommand) -> Result<()> {
                 scheme.signal, scheme.background, points
             );
             println!("kl_95cl = {}", brackets.join(" "));
+            if let Some(path) = plot {
+                plot_scans(&path, &table, (&scheme, &scan), &grid)?;
+                println!("wrote {}", path.display());
+            }
         }
     }
     Ok(())
+}
+
+/// The κλ scan of one uncertainty scheme on the SM Asimov data set.
+fn scan_scheme(table: &YieldTable, scheme: &Scheme, grid: &ScanConfig) -> Result<Scan> {
+    let likelihood = CountingLikelihood::asimov_sm(
+        SignalModel::from_table(table)?,
+        table.background,
+        scheme,
+        NuisanceTreatment::default(),
+    )?;
+    Ok(scan_kl(&likelihood, grid)?)
+}
+
+/// Draws the requested scan and every scheme of the yields file (skipping a repeat of the
+/// requested one) with the 95% CL line.
+fn plot_scans(
+    path: &std::path::Path,
+    table: &YieldTable,
+    requested: (&Scheme, &Scan),
+    grid: &ScanConfig,
+) -> Result<()> {
+    let label = |s: &Scheme| {
+        format!(
+            "{} (σ_s {:.0}%, σ_b {:.0}%)",
+            s.name,
+            100.0 * s.signal,
+            100.0 * s.background
+        )
+    };
+    let curve = |s: &Scheme, scan: &Scan| Series {
+        name: label(s),
+        points: scan.points.iter().map(|p| (p.kl, p.delta)).collect(),
+        band: Vec::new(),
+    };
+    let mut series = vec![curve(requested.0, requested.1)];
+    for scheme in &table.scheme {
+        let same =
+            scheme.signal == requested.0.signal && scheme.background == requested.0.background;
+        if !same {
+            series.push(curve(scheme, &scan_scheme(table, scheme, grid)?));
+        }
+    }
+    let chart = LineChart {
+        title: "κλ scan on the SM Asimov data set".into(),
+        x: Axis::linear("κλ").with_range(grid.low, grid.high),
+        y: Axis::linear("−2Δln L").with_range(0.0, 10.0),
+        series,
+        markers: vec![Marker::Horizontal {
+            y: grid.threshold,
+            label: " 95% CL".into(),
+        }],
+    };
+    Ok(line_chart(path, &[chart])?)
 }

@@ -1,23 +1,11 @@
 //! End-to-end tests of the `hh4b` binary on its configs.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn hh4b(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hh4b"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("hh4b runs")
-}
+mod common;
 
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::{hh4b, text};
 
 fn generate(dir: &Path, process: &str, events: u32, threads: u32) -> PathBuf {
     let file = dir.join(format!("{process}-{events}-{threads}.parquet"));
@@ -225,4 +213,146 @@ fn describe_lists_types_and_documents_parameters() {
     let o = hh4b(&["describe", "Cutt"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("did you mean 'Cut'?"));
+}
+
+// ROOT input: `hh4b inspect`, `RootSource` with schema mapping, and the triggers on an
+// ntuple's own jets (fixtures of hh4b-rootio, rootio/scripts/make_fixtures.py).
+
+const UPROOT: &str = "rootio/tests/data/ntuple_uproot.root";
+
+#[test]
+fn inspect_shows_columns_types_entries_and_first_events_of_root_and_parquet() {
+    let o = hh4b(&["inspect", UPROOT, "-n", "2"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("ntuple_uproot.root (ROOT): tree 'tree', 300 entries"),
+        "{t}"
+    );
+    assert!(
+        t.contains("part_px") && t.contains("float[]") && t.contains("List<Float32>"),
+        "{t}"
+    );
+    assert!(t.contains("event 1:") && !t.contains("event 2:"), "{t}");
+    assert!(t.contains("values)]"), "long lists are shortened: {t}");
+
+    let o = hh4b(&["inspect", "rootio/tests/data/ntuple_vector.root", "-n", "1"]);
+    let t = text(&o);
+    assert!(
+        o.status.success() && t.contains("vector<float>") && t.contains("event 0:"),
+        "{t}"
+    );
+
+    let o = hh4b(&["inspect", "rootio/tests/data/ntuple.parquet", "-n", "1"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("ntuple.parquet (Parquet): 300 entries") && t.contains("jet_sophonAK4_probB"),
+        "{t}"
+    );
+}
+
+#[test]
+fn inspect_errors_name_the_file_and_never_panic() {
+    let o = hh4b(&["inspect", UPROOT, "--tree", "Events"]);
+    let t = text(&o);
+    assert!(
+        !o.status.success() && t.contains("ntuple_uproot.root: no tree 'Events' (its trees: tree)"),
+        "{t}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let cut = dir.path().join("cut.root");
+    let bytes = std::fs::read(UPROOT).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let o = hh4b(&["inspect", cut.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(
+        !o.status.success() && t.contains("cut.root: truncated"),
+        "{t}"
+    );
+    let o = hh4b(&["inspect", "Cargo.toml"]);
+    assert!(text(&o).contains("Cargo.toml is neither a ROOT nor a Parquet file"));
+    for o in [
+        hh4b(&["inspect", UPROOT, "--tree", "Events"]),
+        hh4b(&["inspect", cut.to_str().unwrap()]),
+    ] {
+        assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    }
+}
+
+fn mapped_config(dir: &Path, source: &str) -> String {
+    let path = dir.join("job.toml");
+    let text = format!(
+        "[process]\nname = 'mapped'\n[source]\n{source}\n\
+         [modules.summary]\ntype = 'ColumnSummary'\ncolumns = ['n', 'ht']\n\
+         [endpaths]\ne = ['summary']\n"
+    );
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn sources_rename_and_cast_columns_checked_before_the_first_event() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = mapped_config(
+        dir.path(),
+        &format!(
+            "type = 'RootSource'\nfiles = ['{UPROOT}']\nrename = {{ n = 'npart', ht = 'HT' }}\ncast = {{ n = 'int64', ht = 'float64' }}"
+        ),
+    );
+    let o = hh4b(&[
+        "run",
+        &good,
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary = std::fs::read_to_string(dir.path().join("out/summary.json")).unwrap();
+    assert!(
+        summary.contains("\"ht\"") && summary.contains("\"n\""),
+        "{summary}"
+    );
+
+    let bad = mapped_config(
+        dir.path(),
+        &format!(
+            "type = 'ParquetSource'\nfiles = ['rootio/tests/data/ntuple.parquet']\nrename = {{ n = 'npar', ht = 'HT' }}\ncast = {{ ht = 'float' }}"
+        ),
+    );
+    let o = hh4b(&["validate", &bad]);
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("source (ParquetSource): rename: the source has no column 'npar'"),
+        "{t}"
+    );
+    assert!(
+        t.contains("cast: column 'ht': unknown type 'float' (did you mean 'float32'?)"),
+        "{t}"
+    );
+}
+
+#[test]
+fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = hh4b(&[
+        "run",
+        "configs/ntuple_trigger.toml",
+        "--quiet",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let trig: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("trig_report.json")).unwrap())
+            .unwrap();
+    assert_eq!(trig["events_read"], 300);
+    let passed: std::collections::HashMap<&str, u64> = trig["paths"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| Some((p["name"].as_str()?, p["passed"].as_u64()?)))
+        .collect();
+    assert!(passed["p4j"] > 10, "{passed:?}");
+    assert_eq!(passed["p4j"], passed["ntupler_4j"], "{passed:?}");
 }

@@ -1,17 +1,15 @@
 //! configs/trigger.toml end to end: clustering, SophonAK4 (the published model from ../shared),
 //! the 4j / 4j3b / 4j2b / boosted paths and their union.
 
+mod common;
+
+use common::shared;
 use std::process::Command;
 
 #[test]
 fn trigger_config_reports_a_consistent_cut_flow() {
     let root = env!("CARGO_MANIFEST_DIR");
-    let model = std::path::Path::new(root).join("../shared/models/sophonak4.onnx");
-    assert!(
-        model.exists(),
-        "{} is needed by this test (it is in ../shared in CI)",
-        model.display()
-    );
+    shared("models/sophonak4.onnx");
     let out = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_hh4b"))
         .args([

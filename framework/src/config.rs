@@ -98,6 +98,45 @@ impl ModuleConfig {
     }
 }
 
+/// The keys the framework reads from the `[source]` table: the schema mapping that any
+/// source's columns go through (`crate::mapping`).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SourceKeys {
+    /// New name → the source's column (`rename = { part_pt = "Particle_PT" }`), in order.
+    pub rename: Vec<(String, String)>,
+    /// Column, after renaming → type name (`cast = { n = "int32" }`), in order.
+    pub cast: Vec<(String, String)>,
+}
+
+impl SourceKeys {
+    /// Whether it changes nothing.
+    pub fn is_empty(&self) -> bool {
+        self.rename.is_empty() && self.cast.is_empty()
+    }
+}
+
+impl ModuleConfig {
+    /// Takes the framework's keys (`rename`, `cast`) out of the parameters of a source.
+    pub fn take_source_keys(&mut self) -> Result<SourceKeys, Vec<String>> {
+        let mut errors = Vec::new();
+        let mut table = |key: &str, what: &str| match self.params.remove(key) {
+            None => Vec::new(),
+            Some(v) => string_table(v).unwrap_or_else(|| {
+                errors.push(format!("{key} must be a table of {what}"));
+                Vec::new()
+            }),
+        };
+        let keys = SourceKeys {
+            rename: table("rename", "new names = \"source column\""),
+            cast: table("cast", "columns = \"type\" (int32, float32, ...)"),
+        };
+        match errors.is_empty() {
+            true => Ok(keys),
+            false => Err(errors),
+        }
+    }
+}
+
 /// A named, ordered list of module labels.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathConfig {
@@ -120,9 +159,14 @@ pub struct Config {
     pub paths: Vec<PathConfig>,
     /// `[endpaths]` in the order written.
     pub endpaths: Vec<PathConfig>,
+    /// `[analysis]`, which the framework does not read: the application's end-of-job steps
+    /// (the named SQL queries of `hh4b run`).
+    pub analysis: Option<toml::Table>,
 }
 
-const SECTIONS: [&str; 5] = ["process", "source", "modules", "paths", "endpaths"];
+const SECTIONS: [&str; 6] = [
+    "process", "source", "modules", "paths", "endpaths", "analysis",
+];
 
 /// Labels the framework itself uses for column names.
 pub const RESERVED_LABELS: [&str; 2] = ["path", "source"];
@@ -211,6 +255,14 @@ impl Config {
         }
         let paths = path_list("paths", doc.remove("paths"), &mut errors);
         let endpaths = path_list("endpaths", doc.remove("endpaths"), &mut errors);
+        let analysis = match doc.remove("analysis") {
+            None => None,
+            Some(toml::Value::Table(t)) => Some(t),
+            Some(_) => {
+                errors.push(ConfigError::new("[analysis]", "must be a table"));
+                None
+            }
+        };
         match (process, source) {
             (Some(process), Some(source)) if errors.is_empty() => Ok(Config {
                 process,
@@ -218,6 +270,7 @@ impl Config {
                 modules,
                 paths,
                 endpaths,
+                analysis,
             }),
             _ => Err(FrameworkError::Config(errors)),
         }
@@ -264,6 +317,19 @@ fn string_list(v: toml::Value) -> Option<Vec<String>> {
             .into_iter()
             .map(|i| match i {
                 toml::Value::String(s) => Some(s),
+                _ => None,
+            })
+            .collect(),
+        _ => None,
+    }
+}
+
+fn string_table(v: toml::Value) -> Option<Vec<(String, String)>> {
+    match v {
+        toml::Value::Table(t) => t
+            .into_iter()
+            .map(|(k, v)| match v {
+                toml::Value::String(s) => Some((k, s)),
                 _ => None,
             })
             .collect(),
@@ -370,6 +436,23 @@ mod tests {
         analyzer.take_end_module_keys(false).unwrap();
         assert!(analyzer.params.contains_key("columns"));
         assert_eq!(c.endpaths[0].modules, ["a"]);
+    }
+
+    #[test]
+    fn source_keys_are_taken_out_in_order() {
+        let text = "[process]\nname = 't'\n[source]\ntype = 'RootSource'\nfiles = ['a.root']\n\
+                    rename = { part_pt = 'PT', b = 'A' }\ncast = { b = 'int32' }\n";
+        let mut source = Config::from_toml_str(text).unwrap().source;
+        let keys = source.take_source_keys().unwrap();
+        assert_eq!(
+            keys.rename,
+            [("part_pt".into(), "PT".into()), ("b".into(), "A".into())]
+        );
+        assert_eq!(keys.cast, [("b".to_string(), "int32".to_string())]);
+        assert_eq!(source.params.keys().collect::<Vec<_>>(), ["files"]);
+        source.params.insert("cast".into(), toml::Value::Integer(3));
+        let e = source.take_source_keys().unwrap_err();
+        assert!(e[0].starts_with("cast must be a table"), "{e:?}");
     }
 
     #[test]

@@ -6,8 +6,9 @@
 //! wrong type, dependency cycles, and paths that order shared modules inconsistently.
 
 use crate::column::{ColumnSpec, ProductSpec, type_name};
-use crate::config::{Config, EndModuleKeys, ModuleConfig, OnError, ProcessConfig};
+use crate::config::{Config, EndModuleKeys, ModuleConfig, OnError, ProcessConfig, SourceKeys};
 use crate::error::{ConfigError, FrameworkError, did_you_mean};
+use crate::mapping::MappedSource;
 use crate::module::{BuildContext, DynAnalyzer, Filter, ModuleKind, Output, Producer, Source};
 use crate::registry::{Built, Registry};
 use arrow::datatypes::{DataType, Field, FieldRef, Schema, SchemaRef};
@@ -116,6 +117,11 @@ impl Job {
         }
 
         let source_place = format!("source ({})", config.source.type_name);
+        let mut source_config = config.source.clone();
+        let source_keys = source_config.take_source_keys().unwrap_or_else(|msgs| {
+            errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)));
+            SourceKeys::default()
+        });
         let source = match registry.get(&config.source.type_name) {
             None => {
                 errors.push(ConfigError::new(
@@ -131,8 +137,12 @@ impl Job {
                 ));
                 None
             }
-            Some(t) => match t.build(&config.source.params, &ctx("source")) {
-                Ok(Built::Source(s)) => Some(s),
+            Some(t) => match t.build(&source_config.params, &ctx("source")) {
+                Ok(Built::Source(s)) => MappedSource::wrap(s, &source_keys)
+                    .map_err(|msgs| {
+                        errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)))
+                    })
+                    .ok(),
                 Ok(_) => None,
                 Err(msgs) => {
                     errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)));

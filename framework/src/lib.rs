@@ -15,6 +15,7 @@ pub mod executor;
 pub mod harness;
 pub mod jagged;
 pub mod job;
+mod mapping;
 pub mod module;
 pub mod params;
 mod progress;

@@ -97,6 +97,18 @@ impl PendingBatch {
         }
     }
 
+    /// The same batch passed through `f` once decoded (on the worker that decodes it).
+    pub fn map(
+        self,
+        f: impl FnOnce(RecordBatch) -> Result<RecordBatch, ModuleError> + Send + 'static,
+    ) -> Self {
+        let work = self.work;
+        PendingBatch {
+            rows: self.rows,
+            work: Box::new(move || work().and_then(f)),
+        }
+    }
+
     /// The number of events it holds.
     pub fn rows(&self) -> usize {
         self.rows

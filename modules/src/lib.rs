@@ -9,6 +9,7 @@ pub mod jets;
 pub mod massfit;
 pub mod multiplicity;
 pub mod onnx;
+pub mod part;
 pub mod plot;
 pub mod trigger;
 
@@ -18,12 +19,17 @@ use hh4b_framework::Registry;
 pub fn registry() -> Registry {
     let mut r = Registry::new();
     r.add_source::<io::ParquetSource>();
+    r.add_source::<io::RootSource>();
     r.add_source::<io::ToySource>();
     r.add_producer::<multiplicity::Multiplicity>();
     r.add_producer::<jets::AntiKt>();
     r.add_producer::<jets::CambridgeAachen>();
     r.add_producer::<jets::Kt>();
+    r.add_producer::<jets::NtupleJets>();
     r.add_producer::<btag::SophonAK4>();
+    r.add_producer::<part::EventFeatures>();
+    r.add_producer::<part::ParTClassifier>();
+    r.add_analyzer::<btag::BTagWorkingPoints>();
     r.add_producer::<massfit::MassFit>();
     r.add_producer::<massfit::MassEnsemble>();
     r.add_producer::<massfit::DiagonalCorrection>();

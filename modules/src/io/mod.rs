@@ -1,9 +1,12 @@
-//! Sources and outputs: Parquet files and the built-in toy generator.
+//! Sources and outputs: Parquet and ROOT files and the built-in toy generator.
 
+mod inputs;
 pub mod parquet_output;
 pub mod parquet_source;
+pub mod root_source;
 pub mod toy_source;
 
 pub use parquet_output::ParquetOutput;
 pub use parquet_source::ParquetSource;
+pub use root_source::RootSource;
 pub use toy_source::ToySource;

@@ -4,6 +4,7 @@
 //! with different schemas are reported before the first event). Each batch is a slice of one
 //! row group, decoded by whichever worker picks it up, so decoding runs on all threads.
 
+use super::inputs::{check_same, expand, origin};
 use hh4b_framework::arrow::array::RecordBatch;
 use hh4b_framework::arrow::datatypes::{Schema, SchemaRef};
 use hh4b_framework::error::did_you_mean;
@@ -62,7 +63,7 @@ impl Configurable for ParquetSource {
             let (file, file_schema) = open(path, p.columns.as_deref())?;
             match &schema {
                 None => schema = Some(file_schema),
-                Some(first) => check_same(first, &file_schema, &file.path, &files[0])?,
+                Some(first) => check_same(first, &files[0].path, &file_schema, &file.path)?,
             }
             files.push(Arc::new(file));
         }
@@ -80,26 +81,6 @@ impl Configurable for ParquetSource {
             offset: 0,
         })
     }
-}
-
-fn expand(patterns: &[String]) -> Result<Vec<PathBuf>, ModuleError> {
-    let mut out = Vec::new();
-    for p in patterns {
-        if !p.contains(['*', '?', '[']) {
-            out.push(PathBuf::from(p));
-            continue;
-        }
-        let mut matches: Vec<PathBuf> = glob::glob(p)
-            .map_err(|e| ModuleError::batch(format!("bad file pattern '{p}': {e}")))?
-            .filter_map(Result::ok)
-            .collect();
-        if matches.is_empty() {
-            return Err(ModuleError::batch(format!("no file matches '{p}'")));
-        }
-        matches.sort();
-        out.extend(matches);
-    }
-    Ok(out)
 }
 
 fn open(path: PathBuf, columns: Option<&[String]>) -> Result<(InputFile, SchemaRef), ModuleError> {
@@ -143,38 +124,6 @@ fn open(path: PathBuf, columns: Option<&[String]>) -> Result<(InputFile, SchemaR
         },
         schema,
     ))
-}
-
-fn check_same(
-    first: &Schema,
-    other: &Schema,
-    path: &std::path::Path,
-    first_file: &InputFile,
-) -> Result<(), ModuleError> {
-    for f in first.fields() {
-        match other.field_with_name(f.name()) {
-            Err(_) => {
-                return Err(ModuleError::batch(format!(
-                    "{} has no column '{}', which {} has",
-                    path.display(),
-                    f.name(),
-                    first_file.path.display()
-                )));
-            }
-            Ok(o) if o.data_type() != f.data_type() => {
-                return Err(ModuleError::batch(format!(
-                    "{}: column '{}' is {}, but {} in {}",
-                    path.display(),
-                    f.name(),
-                    hh4b_framework::column::type_name(o.data_type()),
-                    hh4b_framework::column::type_name(f.data_type()),
-                    first_file.path.display()
-                )));
-            }
-            Ok(_) => {}
-        }
-    }
-    Ok(())
 }
 
 /// Decodes rows `offset .. offset + rows` of one row group.
@@ -222,15 +171,7 @@ impl Source for ParquetSource {
     }
 
     fn origin(&self) -> String {
-        let first = self
-            .files
-            .first()
-            .map(|f| f.path.display().to_string())
-            .unwrap_or_default();
-        match self.files.len() {
-            0 | 1 => first,
-            n => format!("{first} and {} more files", n - 1),
-        }
+        origin(self.files.iter().map(|f| f.path.as_path()))
     }
 
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {

@@ -2,9 +2,11 @@
 //!
 //! Models follow the weaver convention: every input is `[N, C, P]` (batch, channels,
 //! particles) with `N` and `P` dynamic, and the first output is `[N, K]`. The file is read as
-//! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it.
+//! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
+//! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND`.
 
 use super::fold_if::{FoldedIf, fold_static_ifs};
+use super::scatter::use_fast_scatters;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -19,6 +21,17 @@ pub struct InputSpec {
     pub name: String,
     /// Channels `C` (17 features, 4 vectors, 1 mask, ...).
     pub channels: usize,
+}
+
+/// The time one node of the optimised plan took in a profiled run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeTime {
+    /// The node's name (after tract's optimisation, derived from the ONNX node names).
+    pub name: String,
+    /// Its operator type.
+    pub op: String,
+    /// Seconds it took.
+    pub seconds: f64,
 }
 
 /// Why a model could not be loaded or run; every message names the model file.
@@ -37,6 +50,7 @@ pub struct OnnxModel {
     inputs: Vec<InputSpec>,
     output: String,
     folded: Vec<FoldedIf>,
+    fast_scatters: usize,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -47,6 +61,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("inputs", &self.inputs)
             .field("output", &self.output)
             .field("folded", &self.folded)
+            .field("fast_scatters", &self.fast_scatters)
             .finish()
     }
 }
@@ -82,10 +97,14 @@ impl OnnxModel {
             .map_err(|e| err(path, format!("not a valid ONNX protobuf: {e}")))?;
         let folded = fold_static_ifs(&mut proto).map_err(|e| err(path, e))?;
         let (inputs, output) = signature(&proto).map_err(|e| err(path, e))?;
-        let typed = onnx
+        let cannot = |e: TractError| err(path, format!("tract cannot load it: {e:#}"));
+        let mut typed = onnx
             .model_for_proto_model(&proto)
-            .and_then(|m| m.into_optimized())
-            .map_err(|e| err(path, format!("tract cannot load it: {e:#}")))?;
+            .and_then(|m| m.into_typed())
+            .and_then(|m| m.into_decluttered())
+            .map_err(cannot)?;
+        let fast_scatters = use_fast_scatters(&mut typed).map_err(cannot)?;
+        let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
             .map_err(|e| err(path, format!("tract cannot plan it: {e:#}")))?;
@@ -94,6 +113,7 @@ impl OnnxModel {
             inputs,
             output,
             folded,
+            fast_scatters,
             plan,
         })
     }
@@ -116,6 +136,11 @@ impl OnnxModel {
     /// The `If` nodes the loader folded.
     pub fn folded_ifs(&self) -> &[FoldedIf] {
         &self.folded
+    }
+
+    /// How many `ScatterND` nodes run as [`FastScatterNd`](super::scatter::FastScatterNd).
+    pub fn fast_scatters(&self) -> usize {
+        self.fast_scatters
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.
@@ -154,24 +179,43 @@ impl OnnxModel {
         p: usize,
         data: Vec<Vec<f32>>,
     ) -> Result<Vec<(String, f64)>, OnnxError> {
+        let mut times: HashMap<String, f64> = HashMap::new();
+        for node in self.profile_nodes(n, p, data)? {
+            *times.entry(node.op).or_default() += node.seconds;
+        }
+        let mut sorted: Vec<(String, f64)> = times.into_iter().collect();
+        sorted.sort_by(|a, b| b.1.total_cmp(&a.1));
+        Ok(sorted)
+    }
+
+    /// Runs one batch like [`OnnxModel::run`] and returns the time of every node of the
+    /// optimised plan, the most expensive first.
+    pub fn profile_nodes(
+        &self,
+        n: usize,
+        p: usize,
+        data: Vec<Vec<f32>>,
+    ) -> Result<Vec<NodeTime>, OnnxError> {
         let tensors = self.tensors(n, p, data)?;
         let mut state = self
             .plan
             .spawn()
             .map_err(|e| self.error(format!("cannot start a run: {e:#}")))?;
-        let mut times: HashMap<String, f64> = HashMap::new();
+        let mut nodes: Vec<NodeTime> = Vec::new();
         state
             .run_plan_with_eval(tensors, |ctx, op_state, node, input| {
                 let start = std::time::Instant::now();
                 let out = tract_onnx::tract_core::plan::eval(ctx, op_state, node, input);
-                *times.entry(node.op().name().to_string()).or_default() +=
-                    start.elapsed().as_secs_f64();
+                nodes.push(NodeTime {
+                    name: node.name.clone(),
+                    op: node.op().name().to_string(),
+                    seconds: start.elapsed().as_secs_f64(),
+                });
                 out
             })
             .map_err(|e| self.error(format!("inference failed for batch {n} x {p}: {e:#}")))?;
-        let mut sorted: Vec<(String, f64)> = times.into_iter().collect();
-        sorted.sort_by(|a, b| b.1.total_cmp(&a.1));
-        Ok(sorted)
+        nodes.sort_by(|a, b| b.seconds.total_cmp(&a.seconds));
+        Ok(nodes)
     }
 
     /// The input tensors of a batch, checked against the model's channels.

@@ -1,11 +1,11 @@
 //! A 2D histogram as a heatmap with a colour bar.
 
-use super::font::{self, FAMILY};
-use super::format::tick;
-use super::palette::density;
-use super::{PlotError, plot_err};
 use crate::histograms::axis::Axis;
-use plotters::prelude::*;
+use hh4b_plot::font::{self, FAMILY};
+use hh4b_plot::format::tick;
+use hh4b_plot::palette::density;
+use hh4b_plot::plotters::prelude::*;
+use hh4b_plot::{PlotError, plot_err};
 use std::path::Path;
 
 /// What a heatmap shows: `values` row-major with the x bin outermost (as the sinks store them).
@@ -92,7 +92,7 @@ pub fn heatmap(path: &Path, map: &Heatmap) -> Result<(), PlotError> {
 
 /// The colour bar: the scale from 0 to `z_max`, labelled on its right.
 fn colour_bar<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
+    area: &DrawingArea<DB, hh4b_plot::plotters::coord::Shift>,
     z_max: f64,
     title: &str,
 ) -> Result<(), PlotError> {

@@ -1,11 +1,11 @@
 //! 1D histograms of several processes stacked, with a legend.
 
-use super::font::{self, FAMILY};
-use super::format::tick;
-use super::palette::category;
-use super::{PlotError, plot_err};
 use crate::histograms::axis::Axis;
-use plotters::prelude::*;
+use hh4b_plot::font::{self, FAMILY};
+use hh4b_plot::format::tick;
+use hh4b_plot::palette::category;
+use hh4b_plot::plotters::prelude::*;
+use hh4b_plot::{PlotError, plot_err};
 use std::path::Path;
 
 /// What a stacked plot shows: one series of bin values per process, stacked in order.

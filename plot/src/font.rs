@@ -1,6 +1,6 @@
 //! The embedded font: registered once with plotters' ab_glyph renderer under [`FAMILY`].
 
-use super::PlotError;
+use crate::PlotError;
 use plotters::style::{FontStyle, register_font};
 use std::sync::OnceLock;
 

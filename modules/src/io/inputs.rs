@@ -1,0 +1,78 @@
+//! What file sources share: expanding file patterns, and checking that every file has the
+//! columns of the first.
+
+use hh4b_framework::ModuleError;
+use hh4b_framework::arrow::datatypes::Schema;
+use hh4b_framework::column::type_name;
+use std::path::{Path, PathBuf};
+
+/// The files of `patterns`, in the order given (the matches of a glob sorted by name).
+pub(crate) fn expand(patterns: &[String]) -> Result<Vec<PathBuf>, ModuleError> {
+    let mut out = Vec::new();
+    for p in patterns {
+        if !p.contains(['*', '?', '[']) {
+            out.push(PathBuf::from(p));
+            continue;
+        }
+        let mut matches: Vec<PathBuf> = glob::glob(p)
+            .map_err(|e| ModuleError::batch(format!("bad file pattern '{p}': {e}")))?
+            .filter_map(Result::ok)
+            .collect();
+        if matches.is_empty() {
+            return Err(ModuleError::batch(format!("no file matches '{p}'")));
+        }
+        matches.sort();
+        out.extend(matches);
+    }
+    if out.is_empty() {
+        return Err(ModuleError::batch("no input files"));
+    }
+    Ok(out)
+}
+
+/// Checks that `other` (of file `path`) has every column of `first` (of `first_path`) with
+/// the same type.
+pub(crate) fn check_same(
+    first: &Schema,
+    first_path: &Path,
+    other: &Schema,
+    path: &Path,
+) -> Result<(), ModuleError> {
+    for f in first.fields() {
+        match other.field_with_name(f.name()) {
+            Err(_) => {
+                return Err(ModuleError::batch(format!(
+                    "{} has no column '{}', which {} has",
+                    path.display(),
+                    f.name(),
+                    first_path.display()
+                )));
+            }
+            Ok(o) if o.data_type() != f.data_type() => {
+                return Err(ModuleError::batch(format!(
+                    "{}: column '{}' is {}, but {} in {}",
+                    path.display(),
+                    f.name(),
+                    type_name(o.data_type()),
+                    type_name(f.data_type()),
+                    first_path.display()
+                )));
+            }
+            Ok(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// "a.parquet", or "a.parquet and 3 more files", for messages.
+pub(crate) fn origin<'a>(mut paths: impl ExactSizeIterator<Item = &'a Path>) -> String {
+    let n = paths.len();
+    let first = paths
+        .next()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    match n {
+        0 | 1 => first,
+        n => format!("{first} and {} more files", n - 1),
+    }
+}

@@ -1,0 +1,93 @@
+//! The tiny ParT fixture through our loader and runner against onnxruntime on fixed inputs
+//! (`tests/fixtures/part/reference.json`, made by `training/part_parity.py` from the model
+//! that `training/export_part.py --tiny` exports).
+
+use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, run_items};
+use std::path::PathBuf;
+
+const TOLERANCE: f32 = 1e-4;
+
+struct Reference {
+    items: Vec<SequenceItem>,
+    softmax: Vec<Vec<f32>>,
+}
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/part")
+        .join(name)
+}
+
+fn reference() -> Reference {
+    let text = std::fs::read_to_string(fixture("reference.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let floats = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect()
+    };
+    let mut items = Vec::new();
+    let mut softmax = Vec::new();
+    for e in json["events"].as_array().unwrap() {
+        let inputs = ["pf_features", "pf_vectors", "pf_mask"]
+            .map(|k| floats(&e[k]))
+            .to_vec();
+        items.push(SequenceItem {
+            len: e["len"].as_u64().unwrap() as usize,
+            inputs,
+        });
+        softmax.push(floats(&e["softmax"]));
+    }
+    Reference { items, softmax }
+}
+
+fn worst(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
+    let model = OnnxModel::load(&fixture("part_tiny.onnx")).unwrap();
+    assert_eq!(
+        model.folded_ifs().len(),
+        1,
+        "the exporter's class-token If is folded"
+    );
+    assert_eq!(
+        model.fast_scatters(),
+        2,
+        "the pair embedding's two ScatterNDs run fast"
+    );
+    let r = reference();
+    for (item, expected) in r.items.iter().zip(&r.softmax) {
+        let out = model.run(1, item.len, item.inputs.clone()).unwrap();
+        let w = worst(&out[0], expected);
+        assert!(
+            w < TOLERANCE,
+            "{} particles: worst difference {w}",
+            item.len
+        );
+    }
+}
+
+#[test]
+fn tiny_part_matches_onnxruntime_in_padded_batches() {
+    let model = OnnxModel::load(&fixture("part_tiny.onnx")).unwrap();
+    let r = reference();
+    // Batches of 3 mix lengths 1..40: every event but the longest is zero-padded, mask 0.
+    let out = run_items(&model, &r.items, Batching { max_batch: 3 }).unwrap();
+    for ((item, got), expected) in r.items.iter().zip(&out).zip(&r.softmax) {
+        let w = worst(got, expected);
+        assert!(
+            w < TOLERANCE,
+            "{} particles in a padded batch: worst difference {w}",
+            item.len
+        );
+    }
+}

@@ -1,0 +1,34 @@
+//! Reads ROOT TTrees into Arrow record batches, an entry range at a time.
+//!
+//! ```no_run
+//! use hh4b_rootio::RootTree;
+//! let tree = RootTree::open("ntuple.root", "tree")?;
+//! let columns: Vec<usize> = ["part_px", "HT"].iter().filter_map(|b| tree.branch_index(b)).collect();
+//! let batch = tree.read(&columns, 0, 100.min(tree.entries() as usize))?;
+//! # Ok::<(), hh4b_rootio::RootError>(())
+//! ```
+//!
+//! Branches of numbers become scalar columns; arrays counted by another branch (`float[n]`,
+//! what uproot writes), fixed-size arrays and `std::vector` of numbers (what C++ ntuplers
+//! write) become `List` columns. Baskets compressed with zlib, LZMA, LZ4 or ZSTD are read;
+//! every error names the file and, where there is one, the branch.
+//!
+//! How: oxyroot reads the tree's metadata; this crate finds the baskets by walking the file's
+//! records and decodes them itself ([`tree`]), so that any thread can read any entry range
+//! and only the baskets it needs.
+
+mod basket;
+mod bytes;
+mod compression;
+pub mod error;
+pub mod layout;
+mod read;
+mod records;
+pub mod tree;
+
+pub use error::{Result, RootError};
+pub use layout::{Element, Layout, Shape};
+pub use tree::{BranchInfo, RootTree};
+
+#[cfg(test)]
+mod tests;

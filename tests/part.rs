@@ -1,0 +1,75 @@
+//! configs/part.toml end to end: toy events through the 4j3b trigger, EventFeatures and a ParT
+//! ensemble of three copies of the committed tiny model; the ntuple holds D, D_QCD and scores.
+
+use hh4b_framework::arrow::array::{Array, AsArray};
+use hh4b_framework::arrow::datatypes::{Float32Type, Int32Type};
+use hh4b_framework::harness::configure;
+use hh4b_framework::{EventBatch, Source};
+use hh4b_modules::io::ParquetSource;
+use std::path::Path;
+use std::process::Command;
+
+mod common;
+
+use common::shared;
+
+fn read(path: &Path) -> EventBatch {
+    let mut source: ParquetSource = configure(&format!("files = ['{}']", path.display())).unwrap();
+    let pending = source.next_batch(1 << 20).unwrap().unwrap();
+    EventBatch::from_record_batch(&pending.materialize().unwrap())
+}
+
+#[test]
+fn part_config_writes_discriminants_of_triggered_events() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    shared("models/sophonak4.onnx");
+    shared("reference/hh4b_138cls_weaver_data_config.yaml");
+    let out = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_hh4b"))
+        .args([
+            "run",
+            "configs/part.toml",
+            "--quiet",
+            "-s",
+            "source.events=120",
+            "--out",
+        ])
+        .arg(out.path())
+        .current_dir(root)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
+            .unwrap();
+    let passed = report["paths"][0]["passed"].as_u64().unwrap() as usize;
+    let part = &report["paths"][0]["modules"][5];
+    assert_eq!(part["label"], "part");
+    assert!(passed > 5, "{passed} of 120 toy hh4b events passed 4j3b");
+    assert_eq!(
+        part["visited"].as_u64().unwrap() as usize,
+        passed,
+        "ParT ran only on triggered events"
+    );
+    let ntuple = read(&out.path().join("part.parquet"));
+    assert_eq!(ntuple.num_rows(), passed);
+    let d = ntuple.primitive::<Float32Type>("part.d").unwrap();
+    let d_qcd = ntuple.primitive::<Float32Type>("part.d_qcd").unwrap();
+    let d0 = ntuple.primitive::<Float32Type>("part.d_0").unwrap();
+    assert!(
+        d.iter()
+            .chain(d_qcd)
+            .all(|v| v.is_finite() && (0.0..=1.0).contains(v))
+    );
+    assert!(
+        d.iter().zip(d0).all(|(a, b)| (a - b).abs() < 1e-5),
+        "three copies of one model"
+    );
+    let scores = ntuple.column("part.scores").unwrap().as_fixed_size_list();
+    assert_eq!((scores.value_length(), scores.null_count()), (138, 0));
+    let n = ntuple.primitive::<Int32Type>("part.n_particles").unwrap();
+    assert!(
+        n.iter().all(|&k| k > 100 && k <= 256),
+        "real multiplicities up to 256: {n:?}"
+    );
+}

@@ -1,0 +1,189 @@
+//! Named queries in an analysis config, run at the end of a job over what it wrote:
+//!
+//! ```toml
+//! [analysis]
+//! samples = "configs/samples.toml"       # optional: the events view, weights, samples table
+//! format = "markdown"                    # how results are printed and saved (default table)
+//!
+//! [analysis.tables]                      # optional plain tables; {out} = the job's output dir
+//! ntuple = "{out}/ntuple.parquet"
+//!
+//! [analysis.queries]                     # run in the order written
+//! yields = "SELECT process, SUM(weight) AS yield FROM events GROUP BY process ORDER BY process"
+//! ```
+//!
+//! Each result is written to `{out}/queries/<name>.<ext>` in the chosen format and as CSV.
+
+use crate::catalog::Catalog;
+use crate::error::{Result, YieldsError};
+use crate::format::{Format, render};
+use crate::samples::SampleSet;
+use hh4b_framework::atomic_file::write_atomic;
+use std::path::{Path, PathBuf};
+
+const KEYS: [&str; 4] = ["samples", "format", "tables", "queries"];
+
+/// The `[analysis]` section: what to register and which queries to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalysisQueries {
+    /// The samples file, if any.
+    pub samples: Option<PathBuf>,
+    /// Output format of the printed and saved results.
+    pub format: Format,
+    /// Plain tables: name and file pattern (`{out}` stands for the job's output directory).
+    pub tables: Vec<(String, String)>,
+    /// Queries: name and SQL, in the order written.
+    pub queries: Vec<(String, String)>,
+}
+
+/// One query's result as text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedResult {
+    /// The query's name.
+    pub name: String,
+    /// The result rendered in the section's format.
+    pub text: String,
+    /// Where it was saved.
+    pub file: PathBuf,
+}
+
+impl AnalysisQueries {
+    /// Reads the section, reporting every problem at once.
+    pub fn from_table(table: &toml::Table) -> std::result::Result<AnalysisQueries, Vec<String>> {
+        let mut errors = Vec::new();
+        for key in table.keys() {
+            if !KEYS.contains(&key.as_str()) {
+                errors.push(format!("unknown key '{key}' (known: {})", KEYS.join(", ")));
+            }
+        }
+        let samples = match table.get("samples") {
+            None => None,
+            Some(toml::Value::String(s)) => Some(PathBuf::from(s)),
+            Some(_) => {
+                errors.push("samples must be a path".into());
+                None
+            }
+        };
+        let format = match table.get("format") {
+            None => Format::Table,
+            Some(toml::Value::String(s)) => s.parse().unwrap_or_else(|e| {
+                errors.push(e);
+                Format::Table
+            }),
+            Some(_) => {
+                errors.push("format must be a string".into());
+                Format::Table
+            }
+        };
+        let strings = |key: &str, errors: &mut Vec<String>| -> Vec<(String, String)> {
+            match table.get(key) {
+                None => Vec::new(),
+                Some(toml::Value::Table(t)) => t
+                    .iter()
+                    .filter_map(|(name, v)| match v {
+                        toml::Value::String(s) => Some((name.clone(), s.clone())),
+                        _ => {
+                            errors.push(format!("{key}.{name} must be a string"));
+                            None
+                        }
+                    })
+                    .collect(),
+                Some(_) => {
+                    errors.push(format!("{key} must be a table of strings"));
+                    Vec::new()
+                }
+            }
+        };
+        let tables = strings("tables", &mut errors);
+        let queries = strings("queries", &mut errors);
+        if queries.is_empty() {
+            errors.push("no [analysis.queries] to run".into());
+        }
+        for (name, _) in tables.iter().chain(&queries) {
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                errors.push(format!("name '{name}' uses letters, digits and '_' only"));
+            }
+        }
+        if errors.is_empty() {
+            Ok(AnalysisQueries {
+                samples,
+                format,
+                tables,
+                queries,
+            })
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// Registers the samples and tables (with `{out}` = `out_dir`), runs every query, and saves
+    /// each result under `out_dir/queries/`.
+    pub fn run(&self, out_dir: &Path, threads: usize) -> Result<Vec<NamedResult>> {
+        let mut catalog = Catalog::new(threads)?;
+        if let Some(path) = &self.samples {
+            catalog.register_samples(&SampleSet::from_path(path)?)?;
+        }
+        let out = out_dir.display().to_string();
+        for (name, pattern) in &self.tables {
+            catalog.register_files(name, &[pattern.replace("{out}", &out)])?;
+        }
+        let dir = out_dir.join("queries");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| YieldsError::Output(format!("cannot create {}: {e}", dir.display())))?;
+        let mut results = Vec::new();
+        for (name, sql) in &self.queries {
+            let result = catalog.sql(name, sql)?;
+            let text = render(&result, self.format)?;
+            let file = dir.join(format!("{name}.{}", self.format.extension()));
+            save(&file, &text)?;
+            if self.format != Format::Csv {
+                save(
+                    &dir.join(format!("{name}.csv")),
+                    &render(&result, Format::Csv)?,
+                )?;
+            }
+            results.push(NamedResult {
+                name: name.clone(),
+                text,
+                file,
+            });
+        }
+        Ok(results)
+    }
+}
+
+fn save(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes())
+        .map(|_| ())
+        .map_err(|e| YieldsError::Output(format!("cannot write {}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn section_mistakes_are_all_reported() {
+        let t: toml::Table = toml::from_str(
+            "format = 'xml'\nsampels = 'x'\n[tables]\nbad-name = 'a'\n[queries]\nq = 1\n",
+        )
+        .unwrap();
+        let errors = AnalysisQueries::from_table(&t).unwrap_err().join("\n");
+        for needle in [
+            "unknown format 'xml'",
+            "unknown key 'sampels'",
+            "queries.q must be a string",
+            "bad-name",
+        ] {
+            assert!(errors.contains(needle), "{needle} missing from {errors}");
+        }
+    }
+
+    #[test]
+    fn queries_keep_their_order() {
+        let t: toml::Table = toml::from_str("[queries]\nz = 'SELECT 1'\na = 'SELECT 2'\n").unwrap();
+        let q = AnalysisQueries::from_table(&t).unwrap();
+        assert_eq!(q.queries[0].0, "z");
+        assert_eq!(q.format, Format::Table);
+    }
+}

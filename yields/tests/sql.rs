@@ -1,0 +1,205 @@
+//! SQL over the committed test ntuple (yields/scripts/make_fixture.py lists every event and the
+//! windows it is in; samples.toml gives the weights hh4b 10, qcd 100, ttbar 500).
+
+use hh4b_yields::{
+    Catalog, Format, LooseWindow, SampleSet, ScanRequest, Strategy, plot_roc, plot_scan, render,
+    roc_curves, scan,
+};
+use std::path::{Path, PathBuf};
+
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+}
+
+fn catalog() -> Catalog {
+    let mut c = Catalog::new(2).unwrap();
+    let set = SampleSet::from_path(&fixtures().join("samples.toml")).unwrap();
+    c.register_samples(&set).unwrap();
+    c
+}
+
+fn csv(c: &Catalog, sql: &str) -> String {
+    render(&c.sql("test", sql).unwrap(), Format::Csv).unwrap()
+}
+
+const ELLIPSE: &str = "in_ellipse(m1, m2, 125, 125, 15, 10)";
+
+#[test]
+fn yields_per_process_in_the_ellipse() {
+    let c = catalog();
+    let out = csv(
+        &c,
+        &format!(
+            "SELECT process, COUNT(*) AS events, SUM(weight) AS yield FROM events \
+             WHERE {ELLIPSE} GROUP BY process ORDER BY process"
+        ),
+    );
+    assert_eq!(
+        out,
+        "process,events,yield\nhh4b,2,20.0\nqcd,3,300.0\nttbar,1,500.0\n"
+    );
+}
+
+#[test]
+fn circles_by_hand() {
+    let c = catalog();
+    // Looser QCD window: qcd events 0, 1, 2, 3, 5; the resolved circle: hh4b event 3 only.
+    assert_eq!(
+        csv(
+            &c,
+            "SELECT event FROM qcd WHERE in_circle(m1, m2, 125, 125, 45) ORDER BY event"
+        ),
+        "event\n0\n1\n2\n3\n5\n"
+    );
+    assert_eq!(
+        csv(
+            &c,
+            "SELECT process, event FROM events WHERE in_circle(m1, m2, 110, 105, 25)"
+        ),
+        "process,event\nhh4b,3\n"
+    );
+}
+
+#[test]
+fn weights_come_from_the_samples_file() {
+    let c = catalog();
+    assert_eq!(
+        csv(
+            &c,
+            "SELECT name, is_signal, weight, files FROM samples ORDER BY name"
+        ),
+        "name,is_signal,weight,files\nhh4b,true,10.0,1\nqcd,false,100.0,1\nttbar,false,500.0,1\n"
+    );
+    // The per-sample table keeps its own columns; the events view only the shared ones.
+    assert_eq!(csv(&c, "SELECT SUM(n_top) AS n FROM ttbar"), "n\n4\n");
+    let err = c
+        .sql("view", "SELECT n_top FROM events")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("n_top"), "{err}");
+}
+
+#[test]
+fn asimov_z_of_the_selected_yields() {
+    let c = catalog();
+    // s = 20, b = 800 in the ellipse: Z_A = √(2((s+b) ln(1 + s/b) − s)) = 0.7047.
+    let out = csv(
+        &c,
+        &format!(
+            "SELECT round(asimov_z(SUM(CASE WHEN is_signal THEN weight ELSE 0 END), \
+             SUM(CASE WHEN is_signal THEN 0 ELSE weight END), 0), 4) AS z \
+             FROM events WHERE {ELLIPSE}"
+        ),
+    );
+    assert_eq!(out, "z\n0.7047\n");
+}
+
+fn request(loose: Option<LooseWindow>) -> ScanRequest {
+    ScanRequest {
+        table: "events".into(),
+        score: "d_ens".into(),
+        region: ELLIPSE.into(),
+        selection: Some("path_p4j3b".into()),
+        thresholds: vec![0.0, 0.9999],
+        rel_unc_background: 0.0,
+        min_background: 0.0,
+        loose,
+    }
+}
+
+#[test]
+fn working_point_scan_by_hand() {
+    let c = catalog();
+    let result = scan(&c, &request(None)).unwrap();
+    // D > 0: hh4b 2 events (20), qcd 3 (300), ttbar 1 (500). D > 0.9999: hh4b event 0 (the
+    // 0.9999 one is not above), qcd event 1.
+    let p = &result.points;
+    assert_eq!((p[0].signal, p[0].background), (20.0, 800.0));
+    assert_eq!((p[1].signal, p[1].background), (10.0, 100.0));
+    assert_eq!(result.best.unwrap().threshold, 0.9999);
+    assert!(result.transfer.is_none());
+}
+
+#[test]
+fn qcd_from_the_loose_window_with_a_transfer_factor() {
+    let c = catalog();
+    let loose = LooseWindow {
+        process: "qcd".into(),
+        window: "in_circle(m1, m2, 125, 125, 45)".into(),
+    };
+    let result = scan(&c, &request(Some(loose))).unwrap();
+    // QCD passing path_p4j3b in the circle: events 0, 1, 2, 5 (400); in the ellipse 0, 1, 5
+    // (300): TF = 0.75. At D > 0.9999 the circle holds event 1 only: 100 × 0.75 = 75.
+    let tf = result.transfer.unwrap();
+    assert!((tf.value - 0.75).abs() < 1e-12);
+    let qcd = result.processes.iter().find(|p| p.name == "qcd").unwrap();
+    assert_eq!(qcd.passing, vec![300.0, 75.0]);
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("scan.png");
+    plot_scan(&png, &result).unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+#[test]
+fn roc_curves_of_two_strategies() {
+    let c = catalog();
+    let strategies: Vec<Strategy> = [
+        "ellipse=SELECT d_ens AS score, weight, is_signal FROM events WHERE in_ellipse(m1, m2, 125, 125, 15, 10)",
+        "all=SELECT d_ens AS score, weight, is_signal FROM events",
+    ]
+    .iter()
+    .map(|s| s.parse().unwrap())
+    .collect();
+    let curves = roc_curves(&c, &strategies).unwrap();
+    assert_eq!(curves.len(), 2);
+    // The loosest point of "all" holds every event: s = 50, b = 6·100 + 2·500 = 1600.
+    let loosest = &curves[1].points[0];
+    assert_eq!(
+        (loosest.signal.value, loosest.background.value),
+        (50.0, 1600.0)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("roc.png");
+    plot_roc(&png, &curves, Some(450.0)).unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+}
+
+#[test]
+fn bad_inputs_name_what_is_wrong() {
+    let mut c = Catalog::new(1).unwrap();
+    let missing = c
+        .register_files("t", &["/nonexistent/*.parquet".to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        missing.contains("no Parquet file matches '/nonexistent/*.parquet'"),
+        "{missing}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.parquet");
+    std::fs::write(&junk, b"not parquet at all").unwrap();
+    let corrupt = c
+        .register_files("junk", &[junk.display().to_string()])
+        .unwrap_err()
+        .to_string();
+    assert!(corrupt.contains("junk.parquet"), "{corrupt}");
+    let c = catalog();
+    let sql = c
+        .sql("typo", "SELECT m3 FROM events")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        sql.starts_with("query 'typo'") && sql.contains("m3"),
+        "{sql}"
+    );
+    let unknown = scan(
+        &c,
+        &ScanRequest {
+            score: "d_nope".into(),
+            ..request(None)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(unknown.contains("d_nope"), "{unknown}");
+}
