@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod btag_wp_cli;
-mod model_bench_cli;
 mod inspect_cli;
+mod model_bench_cli;
 mod stats_cli;
 mod yields_cli;
 
