@@ -184,11 +184,10 @@ impl Producer for NtupleJets {
         let order = pt_order(&events.jagged::<Float32Type>(pt)?, pt, events.num_rows())?;
         let read = |name: &str| reordered::<Float32Type>(events, name, &order);
         let (e_col, pt_col, eta_col, phi_col) = (read(energy)?, read(pt)?, read(eta)?, read(phi)?);
-        let sorted = |a: &ArrayRef, name: &str| Jagged::new::<Float32Type>(name, a.as_ref());
         let (pts, etas, phis) = (
-            sorted(&pt_col, pt)?,
-            sorted(&eta_col, eta)?,
-            sorted(&phi_col, phi)?,
+            Jagged::new::<Float32Type>(pt, pt_col.as_ref())?,
+            Jagged::new::<Float32Type>(eta, eta_col.as_ref())?,
+            Jagged::new::<Float32Type>(phi, phi_col.as_ref())?,
         );
         let component = |f: fn(f64, f64, f64) -> f64| {
             let mut b = JaggedBuilder::<Float32Type>::default();
