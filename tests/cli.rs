@@ -327,7 +327,7 @@ fn sources_rename_and_cast_columns_checked_before_the_first_event() {
         "{t}"
     );
     assert!(
-        t.contains("cast: column 'ht': unknown type 'float' (did you mean 'float32'?)"),
+        t.contains("cast: column 'ht': unknown type 'float' (did you mean 'float64'?)"),
         "{t}"
     );
 }

@@ -20,7 +20,7 @@ OUT = Path(__file__).resolve().parent.parent / "tests" / "fixtures"
 # (m1, m2, d_ens, passes the 4j3b path)
 SAMPLES = {
     "hh4b": [
-        (125.0, 125.0, 0.99999, True),   # E C
+        (125.0, 125.0, 0.99999, True),   # E C (exactly 25 from (110, 105): not in R)
         (130.0, 128.0, 0.9999, True),    # E C (along 5.66, across 1.41)
         (140.0, 140.0, 0.5, True),       # C    (along 21.2)
         (110.0, 105.0, 0.9, False),      # R
@@ -32,7 +32,7 @@ SAMPLES = {
         (100.0, 150.0, 0.3, True),       # C   (across 35.4)
         (160.0, 125.0, 0.6, False),      # C   (along 24.7)
         (200.0, 50.0, 0.9, True),        # none
-        (126.0, 124.0, 0.95, True),      # E C
+        (126.0, 124.0, 0.95, True),      # E C R (24.84 from (110, 105))
     ],
     "ttbar": [
         (125.0, 126.0, 0.001, True),     # E C

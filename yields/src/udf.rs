@@ -162,13 +162,13 @@ mod tests {
 
     #[test]
     fn asimov_and_d_hh() {
-        // Z_A(s = 10, b = 100, 0) = √(2((s+b) ln(1+s/b) − s)) = 0.9836.
+        // Z_A(s = 10, b = 100, 0) = √(2((s+b) ln(1+s/b) − s)) = 0.9840.
         let z = eval("SELECT round(asimov_z(10, 100, 0), 4) AS z, asimov_z(1, 0, 0) AS undefined");
-        assert_eq!(z, "z,undefined\n0.9836,\n");
-        // |120 − 1.04·100| / √(1 + 1.04²) = 16 / 1.44277 = 11.0898.
+        assert_eq!(z, "z,undefined\n0.984,\n");
+        // |120 − 1.04·100| / √(1 + 1.04²) = 16 / 1.44277 = 11.0897.
         assert_eq!(
             eval("SELECT round(d_hh(120, 100, 1.04), 4) AS d"),
-            "d\n11.0898\n"
+            "d\n11.0897\n"
         );
     }
 }

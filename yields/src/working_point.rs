@@ -171,6 +171,8 @@ pub fn scan(catalog: &Catalog, request: &ScanRequest) -> Result<ScanResult> {
         }
         Ok(())
     })?;
+    // Rows arrive in no fixed order: signal first, then by name, so every run reads the same.
+    processes.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
     let mut transfer = None;
     let mut scans = Vec::new();
     for (name, is_signal, rows) in processes {
@@ -190,8 +192,8 @@ pub fn scan(catalog: &Catalog, request: &ScanRequest) -> Result<ScanResult> {
                     * counted
                         .iter()
                         .filter(|r| r.score > t)
-                        .map(|r| r.weight)
-                        .sum::<f64>()
+                        // A fold from +0: an empty `sum` of f64 is −0, printed as "-0.0".
+                        .fold(0.0, |sum, r| sum + r.weight)
             })
             .collect();
         scans.push(ProcessScan {

@@ -43,7 +43,8 @@ fn yields_per_process_in_the_ellipse() {
 #[test]
 fn circles_by_hand() {
     let c = catalog();
-    // Looser QCD window: qcd events 0, 1, 2, 3, 5; the resolved circle: hh4b event 3 only.
+    // Looser QCD window: qcd events 0, 1, 2, 3, 5; the resolved circle: hh4b event 3 and qcd
+    // event 5 (126, 124), 24.84 from (110, 105).
     assert_eq!(
         csv(
             &c,
@@ -54,9 +55,10 @@ fn circles_by_hand() {
     assert_eq!(
         csv(
             &c,
-            "SELECT process, event FROM events WHERE in_circle(m1, m2, 110, 105, 25)"
+            "SELECT process, event FROM events WHERE in_circle(m1, m2, 110, 105, 25) \
+             ORDER BY process, event"
         ),
-        "process,event\nhh4b,3\n"
+        "process,event\nhh4b,3\nqcd,5\n"
     );
 }
 
@@ -82,7 +84,7 @@ fn weights_come_from_the_samples_file() {
 #[test]
 fn asimov_z_of_the_selected_yields() {
     let c = catalog();
-    // s = 20, b = 800 in the ellipse: Z_A = √(2((s+b) ln(1 + s/b) − s)) = 0.7047.
+    // s = 20, b = 800 in the ellipse: Z_A = √(2((s+b) ln(1 + s/b) − s)) = 0.7042.
     let out = csv(
         &c,
         &format!(
@@ -91,7 +93,7 @@ fn asimov_z_of_the_selected_yields() {
              FROM events WHERE {ELLIPSE}"
         ),
     );
-    assert_eq!(out, "z\n0.7047\n");
+    assert_eq!(out, "z\n0.7042\n");
 }
 
 fn request(loose: Option<LooseWindow>) -> ScanRequest {

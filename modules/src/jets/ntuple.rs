@@ -230,7 +230,6 @@ mod tests {
     use crate::io::RootSource;
     use crate::io::root_source::tests::{drain, fixture};
     use crate::trigger::{BTagCount, FourJet};
-    use hh4b_framework::Source;
     use hh4b_framework::harness::{BatchBuilder, configure, filter, produce};
 
     fn jets(pt: &[f32], extra: &[f32]) -> EventBatch {

@@ -23,6 +23,14 @@ fn root(params: &str) -> Result<RootSource, Vec<String>> {
     configure::<RootSource>(params)
 }
 
+/// The configuration errors of a source that must not configure.
+fn root_errors(params: &str) -> Vec<String> {
+    match root(params) {
+        Ok(_) => panic!("configured: {params}"),
+        Err(e) => e,
+    }
+}
+
 /// Checks that each column of `expected` is in `got` with the same values.
 fn assert_same_columns(got: &RecordBatch, expected: &RecordBatch) {
     assert_eq!(got.num_rows(), expected.num_rows());
@@ -73,20 +81,18 @@ fn several_files_in_order_with_a_projection() {
 
 #[test]
 fn missing_trees_branches_and_files_are_named() {
-    let e = root(&format!(
+    let e = root_errors(&format!(
         "files = ['{}']\ntree = 'Events'",
         fixture("ntuple_uproot.root")
-    ))
-    .unwrap_err();
+    ));
     assert!(
         e[0].contains("ntuple_uproot.root: no tree 'Events' (its trees: tree)"),
         "{e:?}"
     );
-    let e = root(&format!(
+    let e = root_errors(&format!(
         "files = ['{}']\ncolumns = ['part_ptt']",
         fixture("ntuple_uproot.root")
-    ))
-    .unwrap_err();
+    ));
     assert!(
         e[0].ends_with("tree 'tree' has no branch 'part_ptt' (did you mean 'part_pt'?)"),
         "{e:?}"
@@ -97,8 +103,8 @@ fn missing_trees_branches_and_files_are_named() {
         fixture("ntuple_uproot.root"),
         fixture("ntuple_vector.root")
     );
-    let e = root(&both).unwrap_err();
+    let e = root_errors(&both);
     assert!(e[0].contains("has no branch 'npart'"), "{e:?}");
-    let e = root("files = ['no/such/file.root']").unwrap_err();
+    let e = root_errors("files = ['no/such/file.root']");
     assert!(e[0].contains("no/such/file.root: cannot open"), "{e:?}");
 }
