@@ -55,3 +55,51 @@ fn trigger_config_reports_a_consistent_cut_flow() {
     assert_eq!(sophon["label"], "sophon");
     assert_eq!(sophon["visited"].as_u64().unwrap(), four_jet);
 }
+
+#[test]
+fn resolved_baseline_pairs_four_b_tagged_jets_near_the_shifted_higgs_mass() {
+    shared("models/sophonak4.onnx");
+    let out = tempfile::tempdir().unwrap();
+    let o = common::hh4b(&[
+        "run",
+        "configs/resolved.toml",
+        "--quiet",
+        "-s",
+        "source.events=400",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    // Every written event has four tags and both masses; hh4b sits near (110, 105) GeV.
+    let ntuple = out.path().join("resolved.parquet");
+    let o = common::hh4b(&[
+        "yields",
+        ntuple.to_str().unwrap(),
+        "--format",
+        "csv",
+        "--sql",
+        "SELECT COUNT(*) AS n, MIN(\"pairing.n_tagged\") AS min_tags, \
+         COUNT(\"pairing.m1\") + COUNT(\"pairing.m2\") AS masses, \
+         SUM(CASE WHEN in_circle(\"pairing.m1\", \"pairing.m2\", 110, 105, 25) THEN 1 ELSE 0 END) \
+         AS in_region FROM events",
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let row: Vec<i64> = common::text(&o)
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let [n, min_tags, masses, in_region] = row[..] else {
+        panic!("{row:?}")
+    };
+    assert!(n >= 15, "{n} of 400 hh4b events with four medium tags");
+    assert_eq!((min_tags, masses), (4, 2 * n));
+    assert!(in_region * 2 > n, "{in_region} of {n} in the signal region");
+    let query = std::fs::read_to_string(out.path().join("queries/signal_region.csv")).unwrap();
+    assert_eq!(
+        query,
+        format!("process,events,yield\nhh4b,{in_region},{in_region}.0\n")
+    );
+}

@@ -1,5 +1,6 @@
 //! Physics and I/O modules of hh4b, and the registry that names them for configs.
 
+pub mod baselines;
 pub mod btag;
 pub mod column_summary;
 pub mod cut;
@@ -33,6 +34,7 @@ pub fn registry() -> Registry {
     r.add_producer::<massfit::MassFit>();
     r.add_producer::<massfit::MassEnsemble>();
     r.add_producer::<massfit::DiagonalCorrection>();
+    r.add_producer::<baselines::ResolvedPairing>();
     r.add_filter::<cut::Cut>();
     r.add_filter::<trigger::FourJet>();
     r.add_filter::<trigger::BTagCount>();

@@ -7,7 +7,7 @@
 pub mod boosted;
 pub mod btag_count;
 pub mod four_jet;
-mod selection;
+pub(crate) mod selection;
 
 pub use boosted::BoostedTrigger;
 pub use btag_count::BTagCount;
