@@ -103,3 +103,35 @@ fn resolved_baseline_pairs_four_b_tagged_jets_near_the_shifted_higgs_mass() {
         format!("process,events,yield\nhh4b,{in_region},{in_region}.0\n")
     );
 }
+
+#[test]
+fn boosted_baseline_keeps_two_heavy_fatjets_and_scores_their_subjet_tags() {
+    shared("models/sophonak4.onnx");
+    let out = tempfile::tempdir().unwrap();
+    let o = common::hh4b(&[
+        "run",
+        "configs/boosted.toml",
+        "--quiet",
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let ntuple = out.path().join("boosted.parquet");
+    let o = common::hh4b(&[
+        "yields",
+        ntuple.to_str().unwrap(),
+        "--format",
+        "csv",
+        "--sql",
+        "SELECT COUNT(*) AS n, MIN(\"boosted.n_selected\") AS min_fat, \
+         MIN(LEAST(\"boosted.m_sd1\", \"boosted.m_sd2\")) > 80 AS heavy, \
+         MIN(\"boosted.score\") >= 0 AND MAX(\"boosted.score\") <= 2 AS score_range FROM events",
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let t = common::text(&o);
+    let row: Vec<&str> = t.lines().nth(1).unwrap().split(',').collect();
+    // About 0.1% of toy hh4b events pass the boosted trigger and selection (4000 generated).
+    let n: u32 = row[0].parse().unwrap();
+    assert!((2..=40).contains(&n), "{t}");
+    assert_eq!(row[1..], ["2", "true", "true"], "{t}");
+}

@@ -35,6 +35,7 @@ pub fn registry() -> Registry {
     r.add_producer::<massfit::MassEnsemble>();
     r.add_producer::<massfit::DiagonalCorrection>();
     r.add_producer::<baselines::ResolvedPairing>();
+    r.add_producer::<baselines::BoostedSelection>();
     r.add_filter::<cut::Cut>();
     r.add_filter::<trigger::FourJet>();
     r.add_filter::<trigger::BTagCount>();
