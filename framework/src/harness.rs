@@ -103,6 +103,15 @@ pub fn configure<T: Configurable>(params: &str) -> Result<T, Vec<String>> {
     configure_in::<T>(params, &context(std::env::temp_dir()))
 }
 
+/// The messages of parameters that must not configure (for modules that are not `Debug`, where
+/// `configure(..).unwrap_err()` does not compile); panics if they do configure.
+pub fn refused<T: Configurable>(params: &str) -> Vec<String> {
+    match configure::<T>(params) {
+        Ok(_) => panic!("{} accepted: {params}", T::TYPE),
+        Err(e) => e,
+    }
+}
+
 /// Like [`configure`] with a given build context.
 pub fn configure_in<T: Configurable>(params: &str, ctx: &BuildContext) -> Result<T, Vec<String>> {
     let table: toml::Table = toml::from_str(params).map_err(|e| vec![e.to_string()])?;

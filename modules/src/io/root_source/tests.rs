@@ -2,7 +2,7 @@ use super::*;
 use crate::io::ParquetSource;
 use hh4b_framework::arrow::array::{Array, RecordBatch};
 use hh4b_framework::arrow::compute::{cast, concat_batches};
-use hh4b_framework::harness::configure;
+use hh4b_framework::harness::{configure, refused};
 
 /// A fixture of hh4b-rootio (written by rootio/scripts/make_fixtures.py).
 pub(crate) fn fixture(name: &str) -> String {
@@ -21,14 +21,6 @@ pub(crate) fn drain(source: &mut dyn Source, step: usize) -> RecordBatch {
 
 fn root(params: &str) -> Result<RootSource, Vec<String>> {
     configure::<RootSource>(params)
-}
-
-/// The configuration errors of a source that must not configure.
-fn root_errors(params: &str) -> Vec<String> {
-    match root(params) {
-        Ok(_) => panic!("configured: {params}"),
-        Err(e) => e,
-    }
 }
 
 /// Checks that each column of `expected` is in `got` with the same values.
@@ -81,7 +73,7 @@ fn several_files_in_order_with_a_projection() {
 
 #[test]
 fn missing_trees_branches_and_files_are_named() {
-    let e = root_errors(&format!(
+    let e = refused::<RootSource>(&format!(
         "files = ['{}']\ntree = 'Events'",
         fixture("ntuple_uproot.root")
     ));
@@ -89,7 +81,7 @@ fn missing_trees_branches_and_files_are_named() {
         e[0].contains("ntuple_uproot.root: no tree 'Events' (its trees: tree)"),
         "{e:?}"
     );
-    let e = root_errors(&format!(
+    let e = refused::<RootSource>(&format!(
         "files = ['{}']\ncolumns = ['part_ptt']",
         fixture("ntuple_uproot.root")
     ));
@@ -103,8 +95,8 @@ fn missing_trees_branches_and_files_are_named() {
         fixture("ntuple_uproot.root"),
         fixture("ntuple_vector.root")
     );
-    let e = root_errors(&both);
+    let e = refused::<RootSource>(&both);
     assert!(e[0].contains("has no branch 'npart'"), "{e:?}");
-    let e = root_errors("files = ['no/such/file.root']");
+    let e = refused::<RootSource>("files = ['no/such/file.root']");
     assert!(e[0].contains("no/such/file.root: cannot open"), "{e:?}");
 }
