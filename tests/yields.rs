@@ -239,3 +239,65 @@ fn btag_wp_finds_thresholds_on_toy_jets() {
     assert!(wps[0]["mistag"].as_f64().unwrap() <= 0.1);
     assert!(dir.path().join("btag_wp_roc.png").exists());
 }
+
+#[test]
+fn one_job_over_several_samples_weights_each_from_the_samples_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("job.toml");
+    std::fs::write(
+        dir.path().join("samples.toml"),
+        "luminosity_fb = 100\n\
+         [[sample]]\nname = 'hh4b'\nfiles = ['{out}/ntuple/hh4b.parquet']\nxsec_pb = 0.03\nn_gen = 40\nkind = 'signal'\n\
+         [[sample]]\nname = 'qcd'\nfiles = ['{out}/ntuple/qcd.parquet']\nxsec_pb = 2.0\nn_gen = 60\nkind = 'background'\n",
+    )
+    .unwrap();
+    let samples = dir.path().join("samples.toml");
+    std::fs::write(
+        &config,
+        r#"
+[process]
+name = "samples"
+[source]
+type = "ToySource"
+samples = [{ process = "hh4b", events = 40 }, { process = "qcd", events = 60 }]
+[modules.n]
+type = "Multiplicity"
+column = "part_px"
+[modules.write]
+type = "ParquetOutput"
+file = "ntuple/{process}.parquet"
+columns = ["event", "process", "n.n"]
+strip_prefix = "n."
+[paths]
+all = ["n"]
+[endpaths]
+out = ["write"]
+[analysis]
+samples = "SAMPLES"
+format = "csv"
+[analysis.queries]
+yields = "SELECT process, COUNT(*) AS events, ROUND(SUM(weight), 6) AS y FROM events GROUP BY process ORDER BY process"
+"#
+        .replace("SAMPLES", samples.to_str().unwrap()),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = hh4b(&[
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Σw = σ·L·1000 (all generated events kept): hh4b 0.03·100·1000, qcd 2·100·1000.
+    assert_eq!(
+        std::fs::read_to_string(out.join("queries/yields.csv")).unwrap(),
+        "process,events,y\nhh4b,40,3000.0\nqcd,60,200000.0\n"
+    );
+    // A samples file that does not parse fails `validate`, before any event is read.
+    std::fs::write(&samples, "luminosity_fb = -1\n").unwrap();
+    let v = hh4b(&["validate", config.to_str().unwrap()]);
+    assert!(!v.status.success());
+    assert!(text(&v).contains("samples.toml"), "{}", text(&v));
+}

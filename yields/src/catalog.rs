@@ -86,7 +86,7 @@ impl Catalog {
                 table: sample.name.clone(),
                 message,
             };
-            let df = self.read(&sample.name, &set.patterns(sample))?;
+            let df = self.read(&sample.name, &set.patterns(sample)?)?;
             let own: Vec<String> = df
                 .schema()
                 .fields()

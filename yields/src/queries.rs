@@ -94,6 +94,10 @@ impl AnalysisQueries {
                 }
             }
         };
+        // The samples file is read now, so that a mistake in it fails before any event is read.
+        if let Some(Err(e)) = samples.as_deref().map(SampleSet::from_path) {
+            errors.push(e.to_string());
+        }
         let tables = strings("tables", &mut errors);
         let queries = strings("queries", &mut errors);
         if queries.is_empty() {
@@ -121,7 +125,7 @@ impl AnalysisQueries {
     pub fn run(&self, out_dir: &Path, threads: usize) -> Result<Vec<NamedResult>> {
         let mut catalog = Catalog::new(threads)?;
         if let Some(path) = &self.samples {
-            catalog.register_samples(&SampleSet::from_path(path)?)?;
+            catalog.register_samples(&SampleSet::from_path(path)?.in_job(out_dir))?;
         }
         let out = out_dir.display().to_string();
         for (name, pattern) in &self.tables {

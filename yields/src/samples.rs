@@ -152,6 +152,8 @@ pub struct SampleSet {
     pub samples: Vec<Sample>,
     /// The folder relative file patterns are resolved against.
     pub base: PathBuf,
+    /// The job's output directory, which `{out}` in a file pattern stands for.
+    pub job_out: Option<PathBuf>,
     origin: String,
 }
 
@@ -196,6 +198,7 @@ impl SampleSet {
             luminosity_fb,
             samples: file.sample,
             base,
+            job_out: None,
             origin: origin.to_string(),
         })
     }
@@ -210,17 +213,38 @@ impl SampleSet {
         self.samples.iter().find(|s| s.name == name)
     }
 
-    /// A sample's file patterns resolved against the samples file's folder.
-    pub fn patterns(&self, sample: &Sample) -> Vec<String> {
+    /// The same set read for a job whose outputs are in `out_dir` (`{out}` in file patterns).
+    pub fn in_job(mut self, out_dir: &Path) -> SampleSet {
+        self.job_out = Some(out_dir.to_path_buf());
+        self
+    }
+
+    /// A sample's file patterns, `{out}` replaced by the job's output directory, relative ones
+    /// resolved against the samples file's folder.
+    pub fn patterns(&self, sample: &Sample) -> Result<Vec<String>> {
         sample
             .files
             .iter()
             .map(|f| {
-                if Path::new(f).is_absolute() {
-                    f.clone()
+                let f = match (&self.job_out, f.contains("{out}")) {
+                    (Some(out), true) => f.replace("{out}", &out.display().to_string()),
+                    (None, true) => {
+                        return Err(YieldsError::Samples {
+                            file: self.origin.clone(),
+                            message: format!(
+                                "sample '{}': '{f}' names a job's output directory ({{out}}), \
+                                 which only the job's [analysis] section knows",
+                                sample.name
+                            ),
+                        });
+                    }
+                    (_, false) => f.clone(),
+                };
+                Ok(if Path::new(&f).is_absolute() {
+                    f
                 } else {
                     self.base.join(f).display().to_string()
-                }
+                })
             })
             .collect()
     }
@@ -232,6 +256,23 @@ mod tests {
 
     fn parse(text: &str) -> Result<SampleSet> {
         SampleSet::from_toml_str(text, "samples.toml", PathBuf::from("/data"))
+    }
+
+    #[test]
+    fn out_stands_for_the_jobs_output_directory() {
+        let text = "[[sample]]\nname = 'qcd'\nfiles = ['{out}/ntuple/qcd.parquet']\n\
+                    xsec_pb = 1.0\nn_gen = 10\nkind = 'background'";
+        let set = parse(text).unwrap();
+        let e = set.patterns(&set.samples[0]).unwrap_err().to_string();
+        assert!(
+            e.contains("sample 'qcd': '{out}/ntuple/qcd.parquet' names a job's output"),
+            "{e}"
+        );
+        let set = set.in_job(Path::new("/runs/jetfree"));
+        assert_eq!(
+            set.patterns(&set.samples[0]).unwrap(),
+            ["/runs/jetfree/ntuple/qcd.parquet"]
+        );
     }
 
     #[test]
@@ -254,7 +295,7 @@ mod tests {
         // 0.031 pb × 0.34 × 450 000 pb⁻¹ / 1000 events.
         assert!((s.weight(set.luminosity_fb) - 0.031 * 0.34 * 450.0).abs() < 1e-12);
         assert_eq!(s.rgb(), Some((214, 39, 40)));
-        assert_eq!(set.patterns(s), vec!["/data/hh4b/*.parquet".to_string()]);
+        assert_eq!(set.patterns(s).unwrap(), ["/data/hh4b/*.parquet"]);
     }
 
     #[test]
