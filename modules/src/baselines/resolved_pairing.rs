@@ -125,19 +125,15 @@ fn boosted_pt(p: &PseudoJet, frame: &PseudoJet) -> f64 {
 
 /// The chosen pairing of four jets.
 fn pair(jets: &[PseudoJet; 4], alpha: f64, tie_window: f64) -> Candidates {
-    let mut options: Vec<Candidates> = PAIRINGS
-        .iter()
-        .map(|[a, b]| {
-            Candidates::new(
-                jets[a[0]].add(&jets[a[1]]),
-                jets[b[0]].add(&jets[b[1]]),
-                alpha,
-            )
-        })
-        .collect();
+    let mut options = PAIRINGS.map(|[a, b]| {
+        Candidates::new(
+            jets[a[0]].add(&jets[a[1]]),
+            jets[b[0]].add(&jets[b[1]]),
+            alpha,
+        )
+    });
     options.sort_by(|x, y| x.d_hh.total_cmp(&y.d_hh));
-    let mut options = options.into_iter();
-    let (first, second) = (options.next().unwrap(), options.next().unwrap());
+    let [first, second, _] = options;
     if second.d_hh - first.d_hh < tie_window
         && second.leading_pt_in_rest_frame() > first.leading_pt_in_rest_frame()
     {
