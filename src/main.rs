@@ -131,11 +131,26 @@ fn main() -> ExitCode {
                         eprintln!("  - {err}");
                     }
                 }
-                _ => eprintln!("error: {e:#}"),
+                _ => eprintln!("error: {}", message(&e)),
             }
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, leaving out a cause whose text its parent already
+/// ends with (framework errors quote the module's error, which is also their source).
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.is_empty() {
+            text = part;
+        } else if !text.ends_with(&part) {
+            text = format!("{text}: {part}");
+        }
+    }
+    text
 }
 
 fn execute(command: Command) -> Result<()> {
@@ -321,4 +336,26 @@ fn describe(name: Option<&str>) -> Result<()> {
     }
     print!("{}", t.render());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hh4b_framework::ModuleError;
+
+    #[test]
+    fn a_module_error_is_printed_once() {
+        let e = anyhow::Error::new(FrameworkError::Module {
+            label: "ak4".into(),
+            type_name: "AntiKt".into(),
+            event: Some(7),
+            source: ModuleError::event(0, "entry 3 of part_px is NaN"),
+        });
+        assert_eq!(
+            message(&e),
+            "module 'ak4' (AntiKt), event 7: entry 3 of part_px is NaN"
+        );
+        let wrapped = anyhow::anyhow!("disk full").context("writing out/skim.parquet");
+        assert_eq!(message(&wrapped), "writing out/skim.parquet: disk full");
+    }
 }

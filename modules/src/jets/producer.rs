@@ -135,6 +135,17 @@ fn momenta(
             ));
         }
     }
+    // A particle without positive energy is a broken input (a NaN is reported by the
+    // clustering, which names it as NaN or infinite).
+    if let Some(i) = e.iter().position(|&x| x <= 0.0) {
+        return Err(ModuleError::event(
+            row,
+            format!(
+                "entry {i} of '{}' is {}: particles need a positive energy",
+                names[3], e[i]
+            ),
+        ));
+    }
     Ok((0..px.len())
         .map(|i| PseudoJet::new(px[i] as f64, py[i] as f64, pz[i] as f64, e[i] as f64))
         .collect())

@@ -102,6 +102,21 @@ fn bad_input_names_the_event_and_columns() {
         .build();
     let err = produce(&ak4, "ak4", &ragged).unwrap_err();
     assert!(err.to_string().contains("'part_py' has 1 entries"), "{err}");
+    for energy in [0.0, -5.0] {
+        let unphysical = BatchBuilder::new(1)
+            .list_f32("part_px", &[&[1.0, 0.0]])
+            .list_f32("part_py", &[&[1.0, 0.0]])
+            .list_f32("part_pz", &[&[1.0, 0.0]])
+            .list_f32("part_energy", &[&[2.0, energy]])
+            .build();
+        let err = produce(&ak4, "ak4", &unphysical).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!(
+                "entry 1 of 'part_energy' is {energy}: particles need a positive energy"
+            )),
+            "{err}"
+        );
+    }
 }
 
 #[test]
