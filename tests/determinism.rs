@@ -101,7 +101,6 @@ fn same_for_every_thread_count_and_batch_size(config: &str, file: &str, events: 
 
 #[test]
 fn part_chain_is_the_same_for_any_threads_and_batch_size() {
-    shared("reference/hh4b_138cls_weaver_data_config.yaml");
     same_for_every_thread_count_and_batch_size("configs/part.toml", "part.parquet", 150);
 }
 

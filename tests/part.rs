@@ -1,5 +1,5 @@
 //! configs/part.toml end to end: toy events through the 4j3b trigger, EventFeatures and a ParT
-//! ensemble of three copies of the committed tiny model; the ntuple holds D, D_QCD and scores.
+//! ensemble of the three committed toy-trained models; the ntuple holds D, D_QCD and scores.
 
 use hh4b_framework::arrow::array::{Array, AsArray};
 use hh4b_framework::arrow::datatypes::{Float32Type, Int32Type};
@@ -23,7 +23,6 @@ fn read(path: &Path) -> EventBatch {
 fn part_config_writes_discriminants_of_triggered_events() {
     let root = env!("CARGO_MANIFEST_DIR");
     shared("models/sophonak4.onnx");
-    shared("reference/hh4b_138cls_weaver_data_config.yaml");
     let out = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_hh4b"))
         .args([
@@ -61,15 +60,23 @@ fn part_config_writes_discriminants_of_triggered_events() {
             .chain(d_qcd)
             .all(|v| v.is_finite() && (0.0..=1.0).contains(v))
     );
-    assert!(
-        d.iter().zip(d0).all(|(a, b)| (a - b).abs() < 1e-5),
-        "three copies of one model"
+    // D is the mean of the three models' D; three seeds do not agree to the digit, and on
+    // triggered hh4b events the trained ensemble calls most of them signal.
+    let (d1, d2) = (
+        ntuple.primitive::<Float32Type>("part.d_1").unwrap(),
+        ntuple.primitive::<Float32Type>("part.d_2").unwrap(),
     );
+    for i in 0..d.len() {
+        assert!((d[i] - (d0[i] + d1[i] + d2[i]) / 3.0).abs() < 1e-5);
+    }
+    assert!(d.iter().zip(d0).any(|(a, b)| (a - b).abs() > 1e-4), "three different models");
+    let mean_d = d.iter().sum::<f32>() / d.len() as f32;
+    assert!(mean_d > 0.5, "mean D of triggered hh4b events {mean_d}");
     let scores = ntuple.column("part.scores").unwrap().as_fixed_size_list();
     assert_eq!((scores.value_length(), scores.null_count()), (138, 0));
     let n = ntuple.primitive::<Int32Type>("part.n_particles").unwrap();
     assert!(
-        n.iter().all(|&k| k > 100 && k <= 256),
-        "real multiplicities up to 256: {n:?}"
+        n.iter().all(|&k| k > 100 && k <= 128),
+        "real multiplicities up to the config's 128: {n:?}"
     );
 }

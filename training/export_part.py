@@ -25,22 +25,24 @@ import argparse
 import torch
 from weaver.nn.model.ParticleTransformer import ParticleTransformer
 
-PAPER = dict(
-    embed_dims=[256, 1024, 256],
-    pair_embed_dims=[64, 64, 64],
-    num_heads=16,
-    num_layers=8,
-    num_cls_layers=2,
-    fc_params=[(1024, 0.1)],
-)
-TINY = dict(
-    embed_dims=[32, 64, 32],
-    pair_embed_dims=[16, 16, 16],
-    num_heads=4,
-    num_layers=2,
-    num_cls_layers=1,
-    fc_params=[(64, 0.1)],
-)
+
+def architecture(embed, pair_embed, heads, layers, cls_layers, fc):
+    """ParticleTransformer keyword arguments: embedding and pair-embedding widths, heads,
+    particle- and class-attention blocks, and the width of the final layer (10% dropout)."""
+    return dict(
+        embed_dims=embed,
+        pair_embed_dims=pair_embed,
+        num_heads=heads,
+        num_layers=layers,
+        num_cls_layers=cls_layers,
+        fc_params=[(fc, 0.1)],
+    )
+
+
+PAPER = architecture([256, 1024, 256], [64, 64, 64], 16, 8, 2, 1024)
+# The toy models of models/ (training/part_toy_net.py): small enough to train on one CPU thread.
+TOY = architecture([64, 128, 64], [16, 16, 16], 4, 2, 1, 128)
+TINY = architecture([32, 64, 32], [16, 16, 16], 4, 2, 1, 64)
 
 
 def build(tiny: bool, n_features: int, n_classes: int) -> torch.nn.Module:
@@ -58,6 +60,28 @@ def build(tiny: bool, n_features: int, n_classes: int) -> torch.nn.Module:
     return model.eval()
 
 
+def export_onnx(model: torch.nn.Module, out, n_features: int) -> None:
+    """Exports an inference-mode ParT as weaver does: opset 14, the legacy exporter, inputs
+    pf_features / pf_vectors / pf_mask with dynamic N and n_pf, output softmax. Traced on a
+    random batch drawn from the torch seed as it stands."""
+    n, p = 2, 16
+    x = torch.randn(n, n_features, p)
+    v = torch.rand(n, 4, p) + 0.1
+    v[:, 3] = v[:, :3].norm(dim=1) + 0.01
+    mask = torch.ones(n, 1, p)
+    names = ["pf_features", "pf_vectors", "pf_mask"]
+    torch.onnx.export(
+        model,
+        (x, v, mask),
+        str(out),
+        input_names=names,
+        output_names=["softmax"],
+        dynamic_axes={**{k: {0: "N", 2: "n_pf"} for k in names}, "softmax": {0: "N"}},
+        opset_version=14,
+        dynamo=False,
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True)
@@ -69,22 +93,7 @@ def main() -> None:
     torch.manual_seed(args.seed)
     model = build(args.tiny, args.features, args.classes)
     n_params = sum(p.numel() for p in model.parameters())
-    n, p = 2, 16
-    x = torch.randn(n, args.features, p)
-    v = torch.rand(n, 4, p) + 0.1
-    v[:, 3] = v[:, :3].norm(dim=1) + 0.01
-    mask = torch.ones(n, 1, p)
-    names = ["pf_features", "pf_vectors", "pf_mask"]
-    torch.onnx.export(
-        model,
-        (x, v, mask),
-        args.out,
-        input_names=names,
-        output_names=["softmax"],
-        dynamic_axes={**{k: {0: "N", 2: "n_pf"} for k in names}, "softmax": {0: "N"}},
-        opset_version=14,
-        dynamo=False,
-    )
+    export_onnx(model, args.out, args.features)
     print(f"wrote {args.out}: {n_params} parameters")
 
 
