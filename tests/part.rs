@@ -69,7 +69,10 @@ fn part_config_writes_discriminants_of_triggered_events() {
     for i in 0..d.len() {
         assert!((d[i] - (d0[i] + d1[i] + d2[i]) / 3.0).abs() < 1e-5);
     }
-    assert!(d.iter().zip(d0).any(|(a, b)| (a - b).abs() > 1e-4), "three different models");
+    assert!(
+        d.iter().zip(d0).any(|(a, b)| (a - b).abs() > 1e-4),
+        "three different models"
+    );
     let mean_d = d.iter().sum::<f32>() / d.len() as f32;
     assert!(mean_d > 0.5, "mean D of triggered hh4b events {mean_d}");
     let scores = ntuple.column("part.scores").unwrap().as_fixed_size_list();
