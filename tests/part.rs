@@ -7,11 +7,10 @@ use hh4b_framework::harness::configure;
 use hh4b_framework::{EventBatch, Source};
 use hh4b_modules::io::ParquetSource;
 use std::path::Path;
-use std::process::Command;
 
 mod common;
 
-use common::shared;
+use common::{run_config, shared};
 
 fn read(path: &Path) -> EventBatch {
     let mut source: ParquetSource = configure(&format!("files = ['{}']", path.display())).unwrap();
@@ -21,23 +20,8 @@ fn read(path: &Path) -> EventBatch {
 
 #[test]
 fn part_config_writes_discriminants_of_triggered_events() {
-    let root = env!("CARGO_MANIFEST_DIR");
     shared("models/sophonak4.onnx");
-    let out = tempfile::tempdir().unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_hh4b"))
-        .args([
-            "run",
-            "configs/part.toml",
-            "--quiet",
-            "-s",
-            "source.events=120",
-            "--out",
-        ])
-        .arg(out.path())
-        .current_dir(root)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = run_config("configs/part.toml", &["-s", "source.events=120"]);
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
             .unwrap();

@@ -3,28 +3,12 @@
 
 mod common;
 
-use common::shared;
-use std::process::Command;
+use common::{run_config, shared};
 
 #[test]
 fn trigger_config_reports_a_consistent_cut_flow() {
-    let root = env!("CARGO_MANIFEST_DIR");
     shared("models/sophonak4.onnx");
-    let out = tempfile::tempdir().unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_hh4b"))
-        .args([
-            "run",
-            "configs/trigger.toml",
-            "--quiet",
-            "-s",
-            "source.events=300",
-            "--out",
-        ])
-        .arg(out.path())
-        .current_dir(root)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = run_config("configs/trigger.toml", &["-s", "source.events=300"]);
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
             .unwrap();
@@ -56,41 +40,41 @@ fn trigger_config_reports_a_consistent_cut_flow() {
     assert_eq!(sophon["visited"].as_u64().unwrap(), four_jet);
 }
 
-#[test]
-fn resolved_baseline_pairs_four_b_tagged_jets_near_the_shifted_higgs_mass() {
-    shared("models/sophonak4.onnx");
-    let out = tempfile::tempdir().unwrap();
-    let o = common::hh4b(&[
-        "run",
-        "configs/resolved.toml",
-        "--quiet",
-        "-s",
-        "source.events=400",
-        "--out",
-        out.path().to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::text(&o));
-    // Every written event has four tags and both masses; hh4b sits near (110, 105) GeV.
-    let ntuple = out.path().join("resolved.parquet");
+/// The first result row of `sql` over the Parquet file `ntuple` (table `events`), as fields.
+fn query_row(ntuple: &std::path::Path, sql: &str) -> Vec<String> {
     let o = common::hh4b(&[
         "yields",
         ntuple.to_str().unwrap(),
         "--format",
         "csv",
         "--sql",
+        sql,
+    ]);
+    assert!(o.status.success(), "{}", common::text(&o));
+    let t = common::text(&o);
+    t.lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect()
+}
+
+#[test]
+fn resolved_baseline_pairs_four_b_tagged_jets_near_the_shifted_higgs_mass() {
+    shared("models/sophonak4.onnx");
+    let out = run_config("configs/resolved.toml", &["-s", "source.events=400"]);
+    // Every written event has four tags and both masses; hh4b sits near (110, 105) GeV.
+    let row: Vec<i64> = query_row(
+        &out.path().join("resolved.parquet"),
         "SELECT COUNT(*) AS n, MIN(\"pairing.n_tagged\") AS min_tags, \
          COUNT(\"pairing.m1\") + COUNT(\"pairing.m2\") AS masses, \
          SUM(CASE WHEN in_circle(\"pairing.m1\", \"pairing.m2\", 110, 105, 25) THEN 1 ELSE 0 END) \
          AS in_region FROM events",
-    ]);
-    assert!(o.status.success(), "{}", common::text(&o));
-    let row: Vec<i64> = common::text(&o)
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    )
+    .iter()
+    .map(|v| v.parse().unwrap())
+    .collect();
     let [n, min_tags, masses, in_region] = row[..] else {
         panic!("{row:?}")
     };
@@ -107,31 +91,15 @@ fn resolved_baseline_pairs_four_b_tagged_jets_near_the_shifted_higgs_mass() {
 #[test]
 fn boosted_baseline_keeps_two_heavy_fatjets_and_scores_their_subjet_tags() {
     shared("models/sophonak4.onnx");
-    let out = tempfile::tempdir().unwrap();
-    let o = common::hh4b(&[
-        "run",
-        "configs/boosted.toml",
-        "--quiet",
-        "--out",
-        out.path().to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", common::text(&o));
-    let ntuple = out.path().join("boosted.parquet");
-    let o = common::hh4b(&[
-        "yields",
-        ntuple.to_str().unwrap(),
-        "--format",
-        "csv",
-        "--sql",
+    let out = run_config("configs/boosted.toml", &[]);
+    let row = query_row(
+        &out.path().join("boosted.parquet"),
         "SELECT COUNT(*) AS n, MIN(\"boosted.n_selected\") AS min_fat, \
          MIN(LEAST(\"boosted.m_sd1\", \"boosted.m_sd2\")) > 80 AS heavy, \
          MIN(\"boosted.score\") >= 0 AND MAX(\"boosted.score\") <= 2 AS score_range FROM events",
-    ]);
-    assert!(o.status.success(), "{}", common::text(&o));
-    let t = common::text(&o);
-    let row: Vec<&str> = t.lines().nth(1).unwrap().split(',').collect();
+    );
     // About 0.1% of toy hh4b events pass the boosted trigger and selection (4000 generated).
     let n: u32 = row[0].parse().unwrap();
-    assert!((2..=40).contains(&n), "{t}");
-    assert_eq!(row[1..], ["2", "true", "true"], "{t}");
+    assert!((2..=40).contains(&n), "{row:?}");
+    assert_eq!(row[1..], ["2", "true", "true"], "{row:?}");
 }

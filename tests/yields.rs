@@ -106,41 +106,40 @@ fn wp_scan_with_the_qcd_trick_and_a_plot() {
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 }
 
-#[test]
-fn roc_of_two_strategies() {
+/// Runs `args` with `--plot FILE.png`; it must succeed, print `expect` and write a PNG.
+fn assert_plots(args: &[&str], expect: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let png = dir.path().join("roc.png");
-    let o = hh4b(&[
-        "roc",
-        "--samples",
-        SAMPLES,
-        "--strategy",
-        "ellipse=SELECT d_ens AS score, weight, is_signal FROM events WHERE in_ellipse(m1, m2, 125, 125, 15, 10)",
-        "--strategy",
-        "all=SELECT d_ens AS score, weight, is_signal FROM events",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
+    let png = dir.path().join("plot.png");
+    let mut args = args.to_vec();
+    args.extend(["--plot", png.to_str().unwrap()]);
+    let o = hh4b(&args);
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("all: "), "{}", text(&o));
+    assert!(text(&o).contains(expect), "{}", text(&o));
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 }
 
 #[test]
+fn roc_of_two_strategies() {
+    assert_plots(
+        &[
+            "roc",
+            "--samples",
+            SAMPLES,
+            "--strategy",
+            "ellipse=SELECT d_ens AS score, weight, is_signal FROM events WHERE in_ellipse(m1, m2, 125, 125, 15, 10)",
+            "--strategy",
+            "all=SELECT d_ens AS score, weight, is_signal FROM events",
+        ],
+        "all: ",
+    );
+}
+
+#[test]
 fn kl_scan_plots_the_four_schemes() {
-    let dir = tempfile::tempdir().unwrap();
-    let png = dir.path().join("kl.png");
-    let o = hh4b(&[
-        "stats",
-        "kl-scan",
-        "--yields",
-        "configs/paper_yields.toml",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("kl_95cl = ["), "{}", text(&o));
-    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    assert_plots(
+        &["stats", "kl-scan", "--yields", "configs/paper_yields.toml"],
+        "kl_95cl = [",
+    );
 }
 
 #[test]

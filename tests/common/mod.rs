@@ -37,3 +37,20 @@ pub fn shared(relative: &str) -> PathBuf {
     );
     p
 }
+
+/// Runs a ready config with `args` into a fresh directory, which it returns; the run must
+/// succeed.
+pub fn run_config(config: &str, args: &[&str]) -> tempfile::TempDir {
+    let out = tempfile::tempdir().unwrap();
+    let mut all = vec![
+        "run",
+        config,
+        "--quiet",
+        "--out",
+        out.path().to_str().unwrap(),
+    ];
+    all.extend(args);
+    let o = hh4b(&all);
+    assert!(o.status.success(), "{}", text(&o));
+    out
+}
