@@ -142,6 +142,20 @@ fn kl_scan_plots_the_four_schemes() {
     );
 }
 
+/// Runs the job `config` into `out/` beside it, which it returns; the run must succeed.
+fn run_job(config: &Path) -> std::path::PathBuf {
+    let out = config.parent().unwrap().join("out");
+    let o = hh4b(&[
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    out
+}
+
 #[test]
 fn analysis_queries_run_at_the_end_of_a_job() {
     let dir = tempfile::tempdir().unwrap();
@@ -181,15 +195,7 @@ yields = "SELECT process, SUM(weight) AS y FROM events GROUP BY process ORDER BY
         ),
     )
     .unwrap();
-    let out = dir.path().join("out");
-    let o = hh4b(&[
-        "run",
-        config.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    let out = run_job(&config);
     assert_eq!(
         std::fs::read_to_string(out.join("queries/count.csv")).unwrap(),
         "events,nonempty\n50,true\n"
@@ -280,15 +286,7 @@ yields = "SELECT process, COUNT(*) AS events, ROUND(SUM(weight), 6) AS y FROM ev
         .replace("SAMPLES", samples.to_str().unwrap()),
     )
     .unwrap();
-    let out = dir.path().join("out");
-    let o = hh4b(&[
-        "run",
-        config.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    let out = run_job(&config);
     // Σw = σ·L·1000 (all generated events kept): hh4b 0.03·100·1000, qcd 2·100·1000.
     assert_eq!(
         std::fs::read_to_string(out.join("queries/yields.csv")).unwrap(),
