@@ -110,3 +110,27 @@ fn an_event_without_particles_is_valid_and_a_wrong_type_is_named() {
     assert!(!ok);
     assert!(t.contains("part_px") && t.contains("Int32"), "{t}");
 }
+
+#[test]
+fn an_output_directory_that_cannot_be_made_is_named_before_any_event() {
+    let dir = tempfile::tempdir().unwrap();
+    // A file where a directory should be: no one, root included, can create under it.
+    let blocker = dir.path().join("not_a_dir");
+    std::fs::write(&blocker, "x").unwrap();
+    let out = blocker.join("out");
+    let config = job(dir.path(), "empty_event.parquet", "fail");
+    let o = hh4b(&[
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let t = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        t.contains(&format!("cannot create output directory {}", out.display())),
+        "{t}"
+    );
+    assert!(!t.contains("panicked"), "{t}");
+}
