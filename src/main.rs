@@ -131,26 +131,11 @@ fn main() -> ExitCode {
                         eprintln!("  - {err}");
                     }
                 }
-                _ => eprintln!("error: {}", message(&e)),
+                _ => eprintln!("error: {e:#}"),
             }
             ExitCode::FAILURE
         }
     }
-}
-
-/// The error and its causes on one line, leaving out a cause whose text its parent already
-/// ends with (framework errors quote the module's error, which is also their source).
-fn message(e: &anyhow::Error) -> String {
-    let mut text = String::new();
-    for cause in e.chain() {
-        let part = cause.to_string();
-        if text.is_empty() {
-            text = part;
-        } else if !text.ends_with(&part) {
-            text = format!("{text}: {part}");
-        }
-    }
-    text
 }
 
 fn execute(command: Command) -> Result<()> {
@@ -349,13 +334,16 @@ mod tests {
             label: "ak4".into(),
             type_name: "AntiKt".into(),
             event: Some(7),
-            source: ModuleError::event(0, "entry 3 of part_px is NaN"),
+            error: ModuleError::event(0, "entry 3 of part_px is NaN"),
         });
         assert_eq!(
-            message(&e),
+            format!("{e:#}"),
             "module 'ak4' (AntiKt), event 7: entry 3 of part_px is NaN"
         );
         let wrapped = anyhow::anyhow!("disk full").context("writing out/skim.parquet");
-        assert_eq!(message(&wrapped), "writing out/skim.parquet: disk full");
+        assert_eq!(
+            format!("{wrapped:#}"),
+            "writing out/skim.parquet: disk full"
+        );
     }
 }

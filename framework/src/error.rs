@@ -95,7 +95,9 @@ pub enum FrameworkError {
     #[error("{}", .0.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))]
     Config(Vec<ConfigError>),
     /// A module failed while processing events.
-    #[error("module '{label}' ({type_name}){}: {source}", event.map(|e| format!(", event {e}")).unwrap_or_default())]
+    // The message quotes the module's error, so it is not also a `source`: a chain printer
+    // (anyhow's `{:#}`) would repeat it.
+    #[error("module '{label}' ({type_name}){}: {error}", event.map(|e| format!(", event {e}")).unwrap_or_default())]
     Module {
         /// Label of the module in the config.
         label: String,
@@ -104,15 +106,15 @@ pub enum FrameworkError {
         /// The event number, when one event is to blame.
         event: Option<i64>,
         /// What the module said.
-        source: ModuleError,
+        error: ModuleError,
     },
     /// The source could not deliver events.
-    #[error("source ({type_name}): {source}")]
+    #[error("source ({type_name}): {error}")]
     Source {
         /// Source type name.
         type_name: String,
         /// What went wrong (names the file).
-        source: ModuleError,
+        error: ModuleError,
     },
     /// Writing a report or output failed.
     #[error("{0}")]
@@ -176,7 +178,7 @@ mod tests {
             label: "cut".into(),
             type_name: "Cut".into(),
             event: Some(42),
-            source: ModuleError::event(3, "column 'x' is NaN"),
+            error: ModuleError::event(3, "column 'x' is NaN"),
         };
         assert_eq!(
             e.to_string(),

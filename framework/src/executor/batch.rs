@@ -118,7 +118,7 @@ impl<'s> BatchRun<'s> {
                 label: m.label.clone(),
                 type_name: m.type_name.clone(),
                 event: None,
-                source: e,
+                error: e,
             };
             match &m.kind {
                 EndKind::Analyzer(a) => {
@@ -398,7 +398,7 @@ impl<'s> BatchRun<'s> {
             label: label.to_string(),
             type_name: type_name.to_string(),
             event: None,
-            source: e,
+            error: e,
         };
         let selected = self
             .batch
@@ -429,7 +429,7 @@ impl<'s> BatchRun<'s> {
             label: n.label.clone(),
             type_name: n.type_name.clone(),
             event: row.map(|r| self.event_number(r)),
-            source,
+            error: source,
         }
     }
 }

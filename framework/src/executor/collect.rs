@@ -122,7 +122,7 @@ impl Collector {
                             label: m.label.clone(),
                             type_name: m.type_name.clone(),
                             event: None,
-                            source: e,
+                            error: e,
                         })?;
                     let mut t = Timing::default();
                     t.record(start.elapsed(), 0);
@@ -168,7 +168,7 @@ impl Collector {
                     label: m.label.clone(),
                     type_name: m.type_name.clone(),
                     event: None,
-                    source: e,
+                    error: e,
                 })?;
                 files.extend(written);
             }

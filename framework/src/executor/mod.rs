@@ -87,7 +87,7 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
                     label: m.label.clone(),
                     type_name: m.type_name.clone(),
                     event: None,
-                    source: e,
+                    error: e,
                 });
             }
         }
@@ -120,7 +120,7 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
                 label: m.label.clone(),
                 type_name: m.type_name.clone(),
                 event: None,
-                source: e,
+                error: e,
             })?;
             files.extend(written);
         }
@@ -232,7 +232,7 @@ fn read(
                     index,
                     Err(FrameworkError::Source {
                         type_name: schedule.source_label.clone(),
-                        source: e,
+                        error: e,
                     }),
                 ));
                 return;
@@ -247,7 +247,7 @@ fn read(
                 index,
                 Err(FrameworkError::Source {
                     type_name: schedule.source_label.clone(),
-                    source: e,
+                    error: e,
                 }),
             ));
             return;
@@ -274,7 +274,7 @@ fn read(
 fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError> {
     let source_error = |e: ModuleError| FrameworkError::Source {
         type_name: schedule.source_label.clone(),
-        source: e,
+        error: e,
     };
     let start = Instant::now();
     let record_batch = work.pending.materialize().map_err(source_error)?;
