@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{hh4b, text};
+use common::{run_into, text};
 use std::path::{Path, PathBuf};
 
 /// A job reading `input` through AntiKt and the 4j trigger into a Parquet skim.
@@ -34,13 +34,7 @@ fn job(dir: &Path, input: &str, on_error: &str) -> PathBuf {
 fn run(dir: &Path, input: &str, on_error: &str) -> (bool, String, PathBuf) {
     let out = dir.join(format!("out_{input}_{on_error}"));
     let config = job(dir, input, on_error);
-    let o = hh4b(&[
-        "run",
-        config.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_into(&config, &out);
     let t = text(&o);
     assert!(
         !t.contains("panicked") && !t.contains("RUST_BACKTRACE"),
@@ -119,13 +113,7 @@ fn an_output_directory_that_cannot_be_made_is_named_before_any_event() {
     std::fs::write(&blocker, "x").unwrap();
     let out = blocker.join("out");
     let config = job(dir.path(), "empty_event.parquet", "fail");
-    let o = hh4b(&[
-        "run",
-        config.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_into(&config, &out);
     let t = text(&o);
     assert!(!o.status.success());
     assert!(
@@ -133,4 +121,100 @@ fn an_output_directory_that_cannot_be_made_is_named_before_any_event() {
         "{t}"
     );
     assert!(!t.contains("panicked"), "{t}");
+}
+
+/// A toy job whose Parquet output (all particles of 400 events, several MB) cannot fit in
+/// 1 MiB.
+fn big_output_job(dir: &Path) -> PathBuf {
+    let config = dir.join("big_output.toml");
+    std::fs::write(
+        &config,
+        "[process]\nname = 'full'\n\
+         [source]\ntype = 'ToySource'\nprocess = 'hh4b'\nevents = 400\nseed = 3\n\
+         [modules.n]\ntype = 'Multiplicity'\ncolumn = 'part_px'\n\
+         [modules.all]\ntype = 'ParquetOutput'\nfile = 'particles.parquet'\n\
+         columns = ['event', 'part_*']\n\
+         [paths]\np = ['n']\n[endpaths]\nout = ['all']\n",
+    )
+    .unwrap();
+    config
+}
+
+/// What a run that cannot write its output must show: a failure naming the output file and
+/// the system's reason, no panic, and nothing left under the output's final or temporary name.
+fn assert_write_failure_is_clean(o: &std::process::Output, out: &Path, reason: &str) {
+    let t = text(o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        !t.contains("panicked") && !t.contains("RUST_BACKTRACE"),
+        "{t}"
+    );
+    let error = t.lines().find(|l| l.starts_with("error:")).unwrap_or("");
+    assert!(
+        error.contains("particles.parquet") && error.contains(reason),
+        "the error names the file and '{reason}': {t}"
+    );
+    let left: Vec<_> = std::fs::read_dir(out)
+        .map(|d| d.map(|e| e.unwrap().file_name()).collect())
+        .unwrap_or_default();
+    assert!(
+        !left
+            .iter()
+            .any(|n| n.to_string_lossy().contains("particles.parquet")),
+        "left behind: {left:?}"
+    );
+}
+
+#[test]
+fn a_file_size_limit_fails_the_job_naming_the_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = big_output_job(dir.path());
+    let out = dir.path().join("out");
+    // RLIMIT_FSIZE of 1 MiB, with SIGXFSZ ignored so that write() fails with EFBIG instead of
+    // the signal killing the process: what a quota or a full scratch disk does, for any user.
+    let o = std::process::Command::new("bash")
+        .args(["-c", "trap '' XFSZ; ulimit -f 1024; exec \"$0\" \"$@\""])
+        .arg(env!("CARGO_BIN_EXE_hh4b"))
+        .args(["run", config.to_str().unwrap(), "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_write_failure_is_clean(&o, &out, "File too large");
+}
+
+/// A 1 MiB tmpfs mounted for one test, unmounted when dropped.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    /// Mounts one under `dir`, or `None` where this user may not mount (not root).
+    fn mount(dir: &Path) -> Option<SmallDisk> {
+        let at = dir.join("small_disk");
+        std::fs::create_dir(&at).unwrap();
+        let ok = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+            .arg(&at)
+            .output()
+            .is_ok_and(|o| o.status.success());
+        ok.then_some(SmallDisk(at))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_fails_the_job_naming_the_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(disk) = SmallDisk::mount(dir.path()) else {
+        // Not root: the file size limit test above covers the same code path.
+        eprintln!("cannot mount a tmpfs here; the full-disk case is covered by RLIMIT_FSIZE");
+        return;
+    };
+    let config = big_output_job(dir.path());
+    let out = disk.0.join("out");
+    let o = run_into(&config, &out);
+    assert_write_failure_is_clean(&o, &out, "No space left on device");
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{hh4b, shared, text};
+use common::{hh4b, run_into, shared, text};
 use std::path::Path;
 
 const SAMPLES: &str = "yields/tests/fixtures/samples.toml";
@@ -145,13 +145,7 @@ fn kl_scan_plots_the_four_schemes() {
 /// Runs the job `config` into `out/` beside it, which it returns; the run must succeed.
 fn run_job(config: &Path) -> std::path::PathBuf {
     let out = config.parent().unwrap().join("out");
-    let o = hh4b(&[
-        "run",
-        config.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_into(config, &out);
     assert!(o.status.success(), "{}", text(&o));
     out
 }

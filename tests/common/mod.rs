@@ -15,6 +15,17 @@ pub fn hh4b(args: &[&str]) -> Output {
         .expect("hh4b runs")
 }
 
+/// Runs `hh4b run CONFIG --quiet --out OUT` (success or not).
+pub fn run_into(config: &Path, out: &Path) -> Output {
+    hh4b(&[
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 /// Everything it printed, stdout then stderr.
 pub fn text(o: &Output) -> String {
     format!(

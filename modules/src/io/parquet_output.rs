@@ -192,11 +192,12 @@ impl Output for ParquetOutput {
                 }
             }
         }
-        self.written = Some(Arc::new(Schema::new(fields)));
+        let written = Arc::new(Schema::new(fields));
+        self.written = Some(written.clone());
         self.opened = true;
         if self.split_by.is_none() {
             // One file, written even when no event is selected.
-            let empty = RecordBatch::new_empty(self.written.clone().unwrap());
+            let empty = RecordBatch::new_empty(written);
             self.write_to(self.path.clone(), &empty)?;
         }
         Ok(())
