@@ -2,9 +2,11 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use hh4b_framework::executor::{RunOptions, run};
+use hh4b_framework::executor::{RunOptions, RunSummary, run};
 use hh4b_framework::report::Table;
+use hh4b_framework::workflow::is_workflow;
 use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
+use hh4b_yields::queries::NamedResult;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -12,6 +14,8 @@ mod btag_wp_cli;
 mod inspect_cli;
 mod model_bench_cli;
 mod stats_cli;
+mod workflow_cli;
+mod workflow_report;
 mod yields_cli;
 
 /// Streaming event processing for the jet-free HH→4b analysis.
@@ -150,16 +154,16 @@ fn execute(command: Command) -> Result<()> {
         } => {
             set.extend(threads.map(|t| format!("process.threads={t}")));
             set.extend(max_events.map(|m| format!("process.max_events={m}")));
+            if is_workflow(&config) {
+                return workflow_cli::run(&config, out, &set, quiet);
+            }
             let origin = config.display().to_string();
             let config = Config::load(&config, &set)?;
             let out = out.unwrap_or_else(|| Path::new("out").join(&config.process.name));
-            let analysis = yields_cli::analysis_section(&config, &origin)?;
-            let threads = config.process.threads;
-            run_job(config, out.clone(), quiet, false)?;
-            match analysis {
-                Some(analysis) => yields_cli::run_analysis(&analysis, &out, threads),
-                None => Ok(()),
-            }
+            run_pass(config, &origin, &out, quiet).map(|_| ())
+        }
+        Command::Validate { config: path, set } if is_workflow(&path) => {
+            workflow_cli::validate(&path, &set)
         }
         Command::Validate { config: path, set } => {
             let config = Config::load(&path, &set)?;
@@ -211,7 +215,24 @@ fn print_warnings(warnings: &[String]) {
     }
 }
 
-fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<()> {
+/// Runs one job config (`origin` names it in errors) into `out`, then its `[analysis]`.
+fn run_pass(
+    config: Config,
+    origin: &str,
+    out: &Path,
+    quiet: bool,
+) -> Result<(RunSummary, Vec<NamedResult>)> {
+    let analysis = yields_cli::analysis_section(&config, origin)?;
+    let threads = config.process.threads;
+    let summary = run_job(config, out.to_path_buf(), quiet, false)?;
+    let results = match analysis {
+        Some(analysis) => yields_cli::run_analysis(&analysis, out, threads)?,
+        None => Vec::new(),
+    };
+    Ok((summary, results))
+}
+
+fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<RunSummary> {
     let job = Job::build(config, &hh4b_modules::registry(), out)?;
     print_warnings(&job.warnings);
     let summary = run(
@@ -222,7 +243,7 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<(
         },
     )?;
     if one_off {
-        return Ok(());
+        return Ok(summary);
     }
     if quiet {
         println!(
@@ -236,7 +257,7 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<(
     for f in &summary.files {
         println!("wrote {}", f.display());
     }
-    Ok(())
+    Ok(summary)
 }
 
 fn generate(process: &str, events: u64, seed: u64, output: &Path, threads: usize) -> Result<()> {

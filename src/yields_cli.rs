@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hh4b_framework::Config;
+use hh4b_yields::queries::NamedResult;
 use hh4b_yields::{
     AnalysisQueries, Catalog, Format, LooseWindow, SampleSet, ScanRequest, Strategy,
     default_thresholds, plot_roc, plot_scan, render, roc_curves, scan,
@@ -84,7 +85,7 @@ pub struct WpScanArgs {
     #[arg(long)]
     score: String,
     /// The signal region (SQL condition).
-    #[arg(long, default_value = "in_ellipse(m1, m2, 125, 125, 15, 10)")]
+    #[arg(long, default_value = hh4b_yields::working_point::DEFAULT_REGION)]
     region: String,
     /// Further selection of every event (SQL condition), e.g. a trigger path column.
     #[arg(long = "where")]
@@ -262,11 +263,19 @@ pub fn analysis_section(config: &Config, origin: &str) -> Result<Option<Analysis
 }
 
 /// Runs the `[analysis]` queries after the job, printing each result.
-pub fn run_analysis(analysis: &AnalysisQueries, out_dir: &Path, threads: usize) -> Result<()> {
-    for r in analysis.run(out_dir, threads)? {
+pub fn run_analysis(
+    analysis: &AnalysisQueries,
+    out_dir: &Path,
+    threads: usize,
+) -> Result<Vec<NamedResult>> {
+    let results = analysis.run(out_dir, threads)?;
+    for r in &results {
         println!("query {} ({}):\n{}", r.name, r.file.display(), r.text);
+        if let Some(plot) = &r.plot {
+            println!("wrote {}", plot.display());
+        }
     }
-    Ok(())
+    Ok(results)
 }
 
 fn emit(text: &str, output: Option<&Path>) -> Result<()> {

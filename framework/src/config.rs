@@ -174,12 +174,7 @@ pub const RESERVED_LABELS: [&str; 2] = ["path", "source"];
 impl Config {
     /// Reads a config file and applies `-s key.path=value` overrides.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Config, FrameworkError> {
-        let place = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| config_error(&place, format!("cannot read: {e}")))?;
-        let mut doc: toml::Table = toml::from_str(&text).map_err(|e| {
-            config_error(&place, format!("not valid TOML: {}", e.to_string().trim()))
-        })?;
+        let mut doc = read_toml(path)?;
         for o in overrides {
             apply_override(&mut doc, o).map_err(|m| config_error(&format!("-s {o}"), m))?;
         }
@@ -364,6 +359,15 @@ fn path_list(
         }
     }
     out
+}
+
+/// Reads a TOML file, naming it in the error if it cannot be read or parsed.
+pub fn read_toml(path: &Path) -> Result<toml::Table, FrameworkError> {
+    let place = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| config_error(&place, format!("cannot read: {e}")))?;
+    toml::from_str(&text)
+        .map_err(|e| config_error(&place, format!("not valid TOML: {}", e.to_string().trim())))
 }
 
 /// Applies `key.path=value` to a TOML document; the value is read as TOML, else as a string.

@@ -103,6 +103,14 @@ pub fn configure<T: Configurable>(params: &str) -> Result<T, Vec<String>> {
     configure_in::<T>(params, &context(std::env::temp_dir()))
 }
 
+/// A fresh, empty directory under the system temp dir for one test (`hh4b-NAME-PID`).
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hh4b-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("a scratch directory under the temp dir");
+    dir
+}
+
 /// The messages of parameters that must not configure (for modules that are not `Debug`, where
 /// `configure(..).unwrap_err()` does not compile); panics if they do configure.
 pub fn refused<T: Configurable>(params: &str) -> Vec<String> {

@@ -21,6 +21,7 @@ pub mod params;
 mod progress;
 pub mod registry;
 pub mod report;
+pub mod workflow;
 
 pub use batch::EventBatch;
 pub use column::{ColumnSpec, ColumnType, ProductSpec, list_of};

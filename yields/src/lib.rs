@@ -9,6 +9,7 @@
 //! paper's QCD transfer-factor trick), [`roc`] draws ROC curves scaled to yields, and
 //! [`queries`] runs the named queries of an analysis config at the end of a job.
 
+pub mod analysis_steps;
 pub mod catalog;
 pub mod error;
 pub mod format;

@@ -13,15 +13,17 @@
 //! ```
 //!
 //! Each result is written to `{out}/queries/<name>.<ext>` in the chosen format and as CSV.
+//! A working-point scan and ROC curves may follow the queries ([`crate::analysis_steps`]).
 
-use crate::catalog::Catalog;
+use crate::analysis_steps::{RocStep, ScanStep};
+use crate::catalog::{Catalog, QueryResult};
 use crate::error::{Result, YieldsError};
 use crate::format::{Format, render};
 use crate::samples::SampleSet;
 use hh4b_framework::atomic_file::write_atomic;
 use std::path::{Path, PathBuf};
 
-const KEYS: [&str; 4] = ["samples", "format", "tables", "queries"];
+const KEYS: [&str; 6] = ["samples", "format", "tables", "queries", "wp_scan", "roc"];
 
 /// The `[analysis]` section: what to register and which queries to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +36,10 @@ pub struct AnalysisQueries {
     pub tables: Vec<(String, String)>,
     /// Queries: name and SQL, in the order written.
     pub queries: Vec<(String, String)>,
+    /// The working-point scan, run after the queries.
+    pub wp_scan: Option<ScanStep>,
+    /// The ROC curves, run last.
+    pub roc: Option<RocStep>,
 }
 
 /// One query's result as text.
@@ -45,6 +51,8 @@ pub struct NamedResult {
     pub text: String,
     /// Where it was saved.
     pub file: PathBuf,
+    /// Its plot, for the scan and the ROC curves.
+    pub plot: Option<PathBuf>,
 }
 
 impl AnalysisQueries {
@@ -100,8 +108,14 @@ impl AnalysisQueries {
         }
         let tables = strings("tables", &mut errors);
         let queries = strings("queries", &mut errors);
-        if queries.is_empty() {
-            errors.push("no [analysis.queries] to run".into());
+        let wp_scan = table
+            .get("wp_scan")
+            .and_then(|v| ScanStep::from_value(v).map_err(|e| errors.push(e)).ok());
+        let roc = table
+            .get("roc")
+            .and_then(|v| RocStep::from_value(v).map_err(|e| errors.push(e)).ok());
+        if queries.is_empty() && wp_scan.is_none() && roc.is_none() && errors.is_empty() {
+            errors.push("nothing to run: no [analysis.queries], wp_scan or roc".into());
         }
         for (name, _) in tables.iter().chain(&queries) {
             if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
@@ -114,6 +128,8 @@ impl AnalysisQueries {
                 format,
                 tables,
                 queries,
+                wp_scan,
+                roc,
             })
         } else {
             Err(errors)
@@ -124,8 +140,11 @@ impl AnalysisQueries {
     /// each result under `out_dir/queries/`.
     pub fn run(&self, out_dir: &Path, threads: usize) -> Result<Vec<NamedResult>> {
         let mut catalog = Catalog::new(threads)?;
+        let mut luminosity_fb = None;
         if let Some(path) = &self.samples {
-            catalog.register_samples(&SampleSet::from_path(path)?.in_job(out_dir))?;
+            let set = SampleSet::from_path(path)?.in_job(out_dir);
+            luminosity_fb = Some(set.luminosity_fb);
+            catalog.register_samples(&set)?;
         }
         let out = out_dir.display().to_string();
         for (name, pattern) in &self.tables {
@@ -137,22 +156,47 @@ impl AnalysisQueries {
         let mut results = Vec::new();
         for (name, sql) in &self.queries {
             let result = catalog.sql(name, sql)?;
-            let text = render(&result, self.format)?;
-            let file = dir.join(format!("{name}.{}", self.format.extension()));
-            save(&file, &text)?;
-            if self.format != Format::Csv {
-                save(
-                    &dir.join(format!("{name}.csv")),
-                    &render(&result, Format::Csv)?,
-                )?;
-            }
-            results.push(NamedResult {
-                name: name.clone(),
-                text,
-                file,
-            });
+            results.push(self.save_result(&dir, name, "", &result, None)?);
+        }
+        if let Some(step) = &self.wp_scan {
+            let (summary, result, plot) = step.run(&catalog, out_dir)?;
+            results.push(self.save_result(&dir, "wp_scan", &summary, &result, plot)?);
+        }
+        if let Some(step) = &self.roc {
+            let (result, plot) = step.run(&catalog, out_dir, luminosity_fb)?;
+            let summary = "background kept at equal signal yields";
+            results.push(self.save_result(&dir, "roc", summary, &result, Some(plot))?);
         }
         Ok(results)
+    }
+
+    /// Saves `result` (after a `summary` line, if any) as `dir/<name>.<ext>` and as CSV.
+    fn save_result(
+        &self,
+        dir: &Path,
+        name: &str,
+        summary: &str,
+        result: &QueryResult,
+        plot: Option<PathBuf>,
+    ) -> Result<NamedResult> {
+        let mut text = render(result, self.format)?;
+        if !summary.is_empty() {
+            text = format!("{summary}\n\n{text}");
+        }
+        let file = dir.join(format!("{name}.{}", self.format.extension()));
+        save(&file, &text)?;
+        if self.format != Format::Csv {
+            save(
+                &dir.join(format!("{name}.csv")),
+                &render(result, Format::Csv)?,
+            )?;
+        }
+        Ok(NamedResult {
+            name: name.to_string(),
+            text,
+            file,
+            plot,
+        })
     }
 }
 

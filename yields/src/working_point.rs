@@ -20,6 +20,10 @@ use std::sync::Arc;
 /// The paper's working point on the ensemble discriminant (S-appendix "Event selection").
 pub const PAPER_WORKING_POINT: f64 = 0.9998996;
 
+/// The default signal region: the paper's ellipse around (125, 125) GeV with semi-axes 15 and
+/// 10 GeV (S-appendix "Event selection").
+pub const DEFAULT_REGION: &str = "in_ellipse(m1, m2, 125, 125, 15, 10)";
+
 /// A process counted in a looser window and scaled into the signal region.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LooseWindow {

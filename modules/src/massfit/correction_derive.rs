@@ -160,7 +160,7 @@ mod tests {
 
     #[test]
     fn writes_a_correction_that_reads_back_with_its_binning() {
-        let dir = tempfile_dir("derive");
+        let dir = hh4b_framework::harness::scratch_dir("derive");
         let derive: DiagonalCorrectionDerive = configure_in(
             "d = 'd'\nm1 = 'm1'\nm2 = 'm2'\nscores = 's'\nd_edges = [0.0, 1.0]\nfile = 'sub/corr.json'",
             &context(&dir),
@@ -211,12 +211,5 @@ mod tests {
         let err = analyze(&derive, &[events]).unwrap_err();
         assert_eq!(err.row(), Some(0));
         assert!(err.to_string().contains("column 's'"), "{err}");
-    }
-
-    /// A fresh directory under the system temp dir for one test.
-    fn tempfile_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("hh4b-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
     }
 }

@@ -1,0 +1,135 @@
+//! The main job, `configs/jetfree.toml`: two passes from one command, the report, and what a
+//! failing pass leaves behind. Small samples (the full sizes are for `cargo run --release`);
+//! the samples file's n_gen then no longer matches, which changes weights, not the plumbing.
+
+mod common;
+
+use common::{hh4b, text};
+use std::path::Path;
+
+/// Pass 1's samples for the tests: enough of each process that every strategy has signal and
+/// background.
+const SMALL: &str = "infer:source.samples=[{process='hh4b', events=1500}, \
+                     {process='zz4b', events=300}, {process='zh4b', events=300}, \
+                     {process='qcd', events=6000}, {process='ttbar', events=600}]";
+
+fn run_workflow(out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "run",
+        "configs/jetfree.toml",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "-s",
+        SMALL,
+    ];
+    args.extend(extra);
+    hh4b(&args)
+}
+
+#[test]
+fn the_main_job_runs_both_passes_and_writes_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("jetfree");
+    let o = run_workflow(&out, &[]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains(&format!("report: {}", out.join("report.md").display())),
+        "{t}"
+    );
+    for file in [
+        "infer/ntuple.parquet",
+        "infer/correction.json",
+        "infer/trig_report.json",
+        "correct/ntuple/hh4b.parquet",
+        "correct/ntuple/qcd.parquet",
+        "correct/queries/masses.md",
+        "correct/queries/wp_scan.csv",
+        "correct/queries/roc.md",
+        "correct/wp_scan.png",
+        "correct/roc.png",
+        "correct/trig_report.json",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing: {t}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "# Jet-free HH→4b on toy events",
+        "## Pass 1: `infer`",
+        "## Pass 2: `correct`",
+        "TrigReport: 8700 events read",
+        "### masses\n\n| process |",
+        "### diagonal",
+        "### wp_scan\n\noptimum: d > ",
+        "### roc\n\nbackground kept at equal signal yields",
+        "background_jetfree",
+        "background_resolved",
+        "background_boosted",
+        "](correct/roc.png)",
+        "](correct/wp_scan.png)",
+    ] {
+        assert!(
+            report.contains(needle),
+            "'{needle}' missing from the report:\n{report}"
+        );
+    }
+    // Every plot the report links exists.
+    for link in report.split("](").skip(1) {
+        let target = &link[..link.find(')').unwrap()];
+        assert!(out.join(target).is_file(), "{target}");
+    }
+}
+
+#[test]
+fn a_failing_second_pass_is_named_and_leaves_no_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("jetfree");
+    let o = run_workflow(
+        &out,
+        &[
+            "-s",
+            "correct:modules.corrected.file=no/such/correction.json",
+        ],
+    );
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("pass 'correct'") && t.contains("no/such/correction.json"),
+        "{t}"
+    );
+    assert!(!t.contains("panicked"), "{t}");
+    assert!(
+        out.join("infer/ntuple.parquet").is_file(),
+        "pass 1 finished: {t}"
+    );
+    assert!(!out.join("report.md").exists());
+}
+
+#[test]
+fn the_workflow_validates_and_names_a_mistake_in_any_pass() {
+    let o = hh4b(&["validate", "configs/jetfree.toml"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("jetfree/infer.toml: OK"), "{t}");
+    assert!(t.contains("configs/jetfree.toml: OK (2 passes)"), "{t}");
+    let o = hh4b(&[
+        "validate",
+        "configs/jetfree.toml",
+        "-s",
+        "correct:modules.plane.binz=3",
+    ]);
+    assert!(!o.status.success());
+    let o = hh4b(&[
+        "validate",
+        "configs/jetfree.toml",
+        "-s",
+        "corect:process.threads=1",
+    ]);
+    let t = text(&o);
+    assert!(!o.status.success());
+    assert!(
+        t.contains("no pass called 'corect' (did you mean 'correct'?)"),
+        "{t}"
+    );
+}
