@@ -154,6 +154,7 @@ fn assert_write_failure_is_clean(o: &std::process::Output, out: &Path, reason: &
         error.contains("particles.parquet") && error.contains(reason),
         "the error names the file and '{reason}': {t}"
     );
+    assert!(!error.contains("External"), "the system's words only: {t}");
     let left: Vec<_> = std::fs::read_dir(out)
         .map(|d| d.map(|e| e.unwrap().file_name()).collect())
         .unwrap_or_default();

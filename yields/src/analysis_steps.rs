@@ -156,7 +156,7 @@ impl ScanStep {
     fn summary(&self, result: &ScanResult) -> String {
         let mut line = match &result.best {
             Some(b) => format!(
-                "optimum: {} > {} in {}: s = {:.4}, b = {:.4}, Z_A = {:.4}",
+                "optimum: {} > {:.7} in {}: s = {:.4}, b = {:.4}, Z_A = {:.4}",
                 self.request.score,
                 b.threshold,
                 self.request.region,
@@ -257,7 +257,15 @@ fn matched(curves: &[RocCurve], fractions: &[f64]) -> Result<QueryResult> {
         .iter()
         .map(|c| c.points.first().map_or(0.0, |p| p.signal.value))
         .fold(f64::INFINITY, f64::min);
-    let targets: Vec<f64> = fractions.iter().map(|f| f * reach).collect();
+    // Four significant digits: the targets are read by people, not fed back.
+    let round = |x: f64| match x > 0.0 {
+        true => {
+            let scale = 10f64.powi(3 - x.log10().floor() as i32);
+            (x * scale).round() / scale
+        }
+        false => x,
+    };
+    let targets: Vec<f64> = fractions.iter().map(|f| round(f * reach)).collect();
     let mut columns: Vec<(String, ArrayRef)> = vec![(
         "signal".to_string(),
         Arc::new(Float64Array::from(targets.clone())),

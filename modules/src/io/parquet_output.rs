@@ -152,9 +152,18 @@ impl ParquetOutput {
             }
         };
         let (path, writer) = &mut self.writers[k];
-        writer
-            .write(batch)
-            .map_err(|e| ModuleError::batch(format!("{}: {e}", path.display())))
+        writer.write(batch).map_err(|e| writer_error(path, e))
+    }
+}
+
+/// A writer's error naming the file; an I/O error (a full disk) is said as the system says it,
+/// without the `External:` that the Parquet writer wraps it in.
+fn writer_error(path: &std::path::Path, e: parquet::errors::ParquetError) -> ModuleError {
+    match e {
+        parquet::errors::ParquetError::External(inner) => {
+            ModuleError::batch(format!("{}: {inner}", path.display()))
+        }
+        other => ModuleError::batch(format!("{}: {other}", path.display())),
     }
 }
 
@@ -245,9 +254,7 @@ impl Output for ParquetOutput {
         // Every file is finished before any takes its name, so that a failure leaves none.
         let mut files = Vec::with_capacity(self.writers.len());
         for (path, writer) in self.writers.drain(..) {
-            let file = writer
-                .into_inner()
-                .map_err(|e| ModuleError::batch(format!("{}: {e}", path.display())))?;
+            let file = writer.into_inner().map_err(|e| writer_error(&path, e))?;
             files.push((path, file));
         }
         files
