@@ -106,6 +106,20 @@ fn an_event_without_particles_is_valid_and_a_wrong_type_is_named() {
 }
 
 #[test]
+fn a_file_the_parquet_reader_panics_on_is_an_error_naming_it() {
+    // Found by fuzz/fuzz_targets/parquet_source.rs: a column chunk with a negative start makes
+    // the parquet crate panic while decoding; we report the file and its row group instead.
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, t, out) = run(dir.path(), "fuzz_negative_column_start.parquet", "fail");
+    assert!(!ok, "{t}");
+    assert!(
+        t.contains("fuzz_negative_column_start.parquet, row group 0: the Parquet reader failed"),
+        "{t}"
+    );
+    assert!(!out.join("skim.parquet").exists());
+}
+
+#[test]
 fn an_output_directory_that_cannot_be_made_is_named_before_any_event() {
     let dir = tempfile::tempdir().unwrap();
     // A file where a directory should be: no one, root included, can create under it.

@@ -17,6 +17,7 @@ pub mod jagged;
 pub mod job;
 mod mapping;
 pub mod module;
+pub mod panic_guard;
 pub mod params;
 mod progress;
 pub mod registry;

@@ -15,12 +15,11 @@ use crate::error::{Result, RootError};
 use crate::layout::Layout;
 use crate::records::{self, Record};
 use arrow::datatypes::{Field, Schema, SchemaRef};
-use std::cell::Cell;
+use hh4b_framework::panic_guard::quietly;
 use std::collections::HashMap;
 use std::fs::File;
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Once};
+use std::sync::Arc;
 
 /// One top-level branch.
 #[derive(Debug, Clone)]
@@ -82,32 +81,6 @@ fn describe(path: &Path, tree: &str) -> Result<(i64, Vec<Described>)> {
             ),
         )),
     }
-}
-
-thread_local! {
-    /// Whether a panic on this thread is expected and caught ([`quietly`]).
-    static PANIC_EXPECTED: Cell<bool> = const { Cell::new(false) };
-}
-
-/// Runs `f`, turning a panic into `Err(())` without printing it.
-///
-/// oxyroot panics on some malformed files; the user should see our error naming the file, not
-/// a panic message. The panic hook is global, so a wrapper installed once stays silent only on
-/// the thread inside `quietly` and hands every other panic to the hook it replaced.
-fn quietly<T>(f: impl FnOnce() -> T) -> std::result::Result<T, ()> {
-    static WRAP_HOOK: Once = Once::new();
-    WRAP_HOOK.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if !PANIC_EXPECTED.with(Cell::get) {
-                previous(info);
-            }
-        }));
-    });
-    let was = PANIC_EXPECTED.with(|p| p.replace(true));
-    let result = catch_unwind(AssertUnwindSafe(f));
-    PANIC_EXPECTED.with(|p| p.set(was));
-    result.map_err(|_| ())
 }
 
 /// The key of the tree: the highest cycle of that name among the file's `TTree` records.
@@ -287,24 +260,4 @@ fn place_baskets(
         ));
     }
     Ok(out)
-}
-
-#[cfg(test)]
-mod quietly_tests {
-    use super::quietly;
-
-    #[test]
-    fn a_panic_becomes_an_error_and_the_flag_is_restored() {
-        assert_eq!(quietly(|| 5), Ok(5));
-        assert_eq!(quietly(|| -> i32 { panic!("oxyroot gave up") }), Err(()));
-        assert!(!super::PANIC_EXPECTED.with(std::cell::Cell::get));
-        // Nested: the inner call must not clear the outer one's flag.
-        assert_eq!(
-            quietly(|| {
-                let _ = quietly(|| ());
-                super::PANIC_EXPECTED.with(std::cell::Cell::get)
-            }),
-            Ok(true)
-        );
-    }
 }

@@ -40,6 +40,9 @@ pub enum EvalError {
     /// Nulls where a value is needed.
     #[error("column '{0}' holds nulls")]
     Nulls(String),
+    /// A new variable that depends on itself.
+    #[error("new_variable '{0}' depends on itself")]
+    Cycle(String),
     /// A list column whose multiplicities differ from the other list columns.
     #[error(
         "column '{name}' has {found} entries in event {row}, other particle columns {expected}"
@@ -63,6 +66,8 @@ pub struct Evaluator<'a> {
     lookup: Box<dyn Fn(&str) -> Option<ArrayRef> + 'a>,
     offsets: Option<Vec<usize>>,
     cache: HashMap<String, Arc<Column>>,
+    /// New variables being evaluated, innermost last.
+    evaluating: Vec<String>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -78,6 +83,7 @@ impl<'a> Evaluator<'a> {
             lookup: Box::new(lookup),
             offsets: None,
             cache: HashMap::new(),
+            evaluating: Vec::new(),
         }
     }
 
@@ -98,8 +104,16 @@ impl<'a> Evaluator<'a> {
             return Ok(c.clone());
         }
         let column = match self.config.new_variable(name) {
-            // The config was checked for cycles when it was read.
-            Some(expr) => self.eval(expr)?,
+            // A config read from YAML was checked for cycles; one built in code may have one.
+            Some(_) if self.evaluating.iter().any(|n| n == name) => {
+                return Err(EvalError::Cycle(name.to_string()));
+            }
+            Some(expr) => {
+                self.evaluating.push(name.to_string());
+                let column = self.eval(expr);
+                self.evaluating.pop();
+                column?
+            }
             None => self.read(name)?,
         };
         let column = Arc::new(column);
@@ -395,5 +409,22 @@ mod tests {
             e.to_string(),
             "column 'short' has 1 entries in event 0, other particle columns 2"
         );
+    }
+
+    #[test]
+    fn a_cycle_in_a_config_built_in_code_is_an_error() {
+        // Found by fuzz/fuzz_targets/expression.rs: a variable defined through itself recursed
+        // until the stack ran out.
+        let cfg = DataConfig {
+            selection: None,
+            new_variables: vec![
+                ("a".into(), crate::expr::parse("b + 1").unwrap()),
+                ("b".into(), crate::expr::parse("np.abs(a)").unwrap()),
+            ],
+            inputs: Vec::new(),
+            labels: crate::config::Labels::None,
+            observers: Vec::new(),
+        };
+        assert_eq!(eval(&cfg, "a").unwrap_err(), EvalError::Cycle("a".into()));
     }
 }

@@ -8,6 +8,7 @@ use super::inputs::{check_same, expand, origin};
 use hh4b_framework::arrow::array::RecordBatch;
 use hh4b_framework::arrow::datatypes::{Schema, SchemaRef};
 use hh4b_framework::error::did_you_mean;
+use hh4b_framework::panic_guard::quietly;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::{
@@ -87,7 +88,8 @@ fn open(path: PathBuf, columns: Option<&[String]>) -> Result<(InputFile, SchemaR
     let name = path.display().to_string();
     let file =
         File::open(&path).map_err(|e| ModuleError::batch(format!("cannot open {name}: {e}")))?;
-    let metadata = ArrowReaderMetadata::load(&file, ArrowReaderOptions::new())
+    let metadata = quietly(|| ArrowReaderMetadata::load(&file, ArrowReaderOptions::new()))
+        .map_err(|()| ModuleError::batch(format!("{name} is not a readable Parquet file")))?
         .map_err(|e| ModuleError::batch(format!("{name} is not a readable Parquet file: {e}")))?;
     let full = metadata.schema().clone();
     let indices: Vec<usize> = match columns {
@@ -146,8 +148,9 @@ fn decode(
         .with_batch_size(rows)
         .build()
         .map_err(|e| fail(&e))?;
-    let mut batches = reader
-        .collect::<Result<Vec<_>, _>>()
+    // The parquet crate panics on some corrupt pages and column metadata.
+    let mut batches = quietly(|| reader.collect::<Result<Vec<_>, _>>())
+        .map_err(|()| fail(&"the Parquet reader failed on corrupt data"))?
         .map_err(|e| fail(&e))?;
     if batches.len() == 1 {
         if let Some(batch) = batches.pop() {
