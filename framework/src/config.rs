@@ -460,6 +460,18 @@ mod tests {
     }
 
     #[test]
+    fn a_label_used_twice_is_named_with_its_line() {
+        let text = "[process]\nname = 't'\n[source]\ntype = 'ToySource'\n\
+                    [modules.cut]\ntype = 'Cut'\n[modules.cut]\ntype = 'Cut'\n";
+        let e = Config::from_toml_str(text).unwrap_err().to_string();
+        assert!(
+            e.contains("not valid TOML") && e.contains("duplicate key"),
+            "{e}"
+        );
+        assert!(e.contains("line 7"), "{e}");
+    }
+
+    #[test]
     fn reports_all_problems_at_once() {
         let text = "[process]\nnam = 'x'\n[sourc]\n[modules.path]\ntype = 'X'\n";
         let FrameworkError::Config(errors) = Config::from_toml_str(text).unwrap_err() else {
