@@ -8,20 +8,17 @@ use hh4b_framework::{ConfigError, FrameworkError, Job};
 use std::path::{Path, PathBuf};
 
 /// The default output directory of a workflow: `out/<name>`.
-fn output_dir(path: &Path, out: Option<PathBuf>, overrides: &[String]) -> Result<PathBuf> {
+fn output_dir(path: &Path, out: Option<PathBuf>) -> Result<PathBuf> {
     match out {
         Some(out) => Ok(out),
         // The name is in the header; reading the passes needs the directory first.
-        None => {
-            let w = Workflow::load(path, Path::new("out"), overrides)?;
-            Ok(Path::new("out").join(w.name))
-        }
+        None => Ok(Path::new("out").join(Workflow::name_of(path)?)),
     }
 }
 
 /// Runs every pass, stopping at the first that fails, then writes the report.
 pub fn run(path: &Path, out: Option<PathBuf>, overrides: &[String], quiet: bool) -> Result<()> {
-    let out = output_dir(path, out, overrides)?;
+    let out = output_dir(path, out)?;
     let workflow = Workflow::load(path, &out, overrides)?;
     let mut outcomes = Vec::new();
     for (i, pass) in workflow.passes.iter().enumerate() {
@@ -75,7 +72,7 @@ fn in_pass(e: anyhow::Error, pass: &Pass) -> anyhow::Error {
 /// an earlier one writes: problems that name a file under the workflow's output directory are
 /// expected before the earlier passes have run and are only counted; any other problem fails.
 pub fn validate(path: &Path, overrides: &[String]) -> Result<()> {
-    let out = output_dir(path, None, overrides)?;
+    let out = output_dir(path, None)?;
     let workflow = Workflow::load(path, &out, overrides)?;
     let under_out = out.display().to_string();
     for (i, pass) in workflow.passes.iter().enumerate() {

@@ -134,6 +134,12 @@ fn substitute(value: &mut toml::Value, dir: &str) {
 }
 
 impl Workflow {
+    /// The name in the `[workflow]` header of `path` (its default output directory is
+    /// `out/<name>`), without reading the passes.
+    pub fn name_of(path: &Path) -> Result<String, FrameworkError> {
+        header(path).map(|(name, _, _)| name)
+    }
+
     /// Reads the workflow at `path` and its passes, for output directory `out`.
     ///
     /// An override `PASS:key.path=value` applies to pass `PASS` only, one without a prefix
@@ -279,6 +285,7 @@ mod tests {
             Path::new("o/first")
         );
         assert!(is_workflow(&path) && !is_workflow(&dir.join("w/a.toml")));
+        assert_eq!(Workflow::name_of(&path).unwrap(), "wf");
     }
 
     /// The number of problems loading `path` (with an override for a pass that does not
