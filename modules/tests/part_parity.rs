@@ -64,6 +64,11 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
         2,
         "the pair embedding's two ScatterNDs run fast"
     );
+    assert_eq!(
+        model.pointwise_mlps(),
+        1,
+        "the pair embedding's MLP runs as one fused operator"
+    );
     let r = reference();
     for (item, expected) in r.items.iter().zip(&r.softmax) {
         let out = model.run(1, item.len, item.inputs.clone()).unwrap();

@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod fold_if;
 pub mod model;
+pub mod pointwise_mlp;
 pub mod runner;
 pub mod scatter;
 

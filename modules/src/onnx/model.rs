@@ -3,9 +3,11 @@
 //! Models follow the weaver convention: every input is `[N, C, P]` (batch, channels,
 //! particles) with `N` and `P` dynamic, and the first output is `[N, K]`. The file is read as
 //! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
-//! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND`.
+//! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND` and
+//! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator.
 
 use super::fold_if::{FoldedIf, fold_static_ifs};
+use super::pointwise_mlp::fuse_pointwise_mlps;
 use super::scatter::use_fast_scatters;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -51,6 +53,7 @@ pub struct OnnxModel {
     output: String,
     folded: Vec<FoldedIf>,
     fast_scatters: usize,
+    pointwise_mlps: usize,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -62,6 +65,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("output", &self.output)
             .field("folded", &self.folded)
             .field("fast_scatters", &self.fast_scatters)
+            .field("pointwise_mlps", &self.pointwise_mlps)
             .finish()
     }
 }
@@ -104,6 +108,7 @@ impl OnnxModel {
             .and_then(|m| m.into_decluttered())
             .map_err(cannot)?;
         let fast_scatters = use_fast_scatters(&mut typed).map_err(cannot)?;
+        let pointwise_mlps = fuse_pointwise_mlps(&mut typed).map_err(cannot)?;
         let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
@@ -114,6 +119,7 @@ impl OnnxModel {
             output,
             folded,
             fast_scatters,
+            pointwise_mlps,
             plan,
         })
     }
@@ -141,6 +147,12 @@ impl OnnxModel {
     /// How many `ScatterND` nodes run as [`FastScatterNd`](super::scatter::FastScatterNd).
     pub fn fast_scatters(&self) -> usize {
         self.fast_scatters
+    }
+
+    /// How many chains of 1×1 convolutions run as one
+    /// [`PointwiseMlp`](super::pointwise_mlp::PointwiseMlp).
+    pub fn pointwise_mlps(&self) -> usize {
+        self.pointwise_mlps
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.
