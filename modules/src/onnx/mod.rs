@@ -10,6 +10,8 @@ pub mod model;
 pub mod pointwise_mlp;
 pub mod runner;
 pub mod scatter;
+#[cfg(test)]
+mod test_models;
 
 pub use fold_if::{FoldedIf, fold_static_ifs};
 pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};

@@ -381,31 +381,7 @@ fn single_successor(model: &TypedModel, id: usize) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::fold_static_ifs;
-
-    fn decluttered(path: &str) -> TypedModel {
-        let onnx = tract_onnx::onnx();
-        let bytes = std::fs::read(path).unwrap();
-        let mut proto = onnx.proto_model_for_read(&mut bytes.as_slice()).unwrap();
-        fold_static_ifs(&mut proto).unwrap();
-        onnx.model_for_proto_model(&proto)
-            .and_then(|m| m.into_typed())
-            .and_then(|m| m.into_decluttered())
-            .unwrap()
-    }
-
-    /// Reproducible values in [-2, 2].
-    fn values(n: usize, seed: u64) -> Vec<f32> {
-        let mut state = seed;
-        (0..n)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1);
-                ((state >> 40) as f32 / (1u64 << 24) as f32) * 4.0 - 2.0
-            })
-            .collect()
-    }
+    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
 
     #[test]
     fn a_layer_is_bias_plus_product_then_gelu_on_strided_rows() {
@@ -453,11 +429,7 @@ mod tests {
 
     #[test]
     fn the_tiny_parts_pair_embedding_fuses_and_matches_tract() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/fixtures/part/part_tiny.onnx"
-        );
-        let plain = decluttered(path);
+        let plain = tiny_part();
         let mut fused = plain.clone();
         assert_eq!(fuse_pointwise_mlps(&mut fused).unwrap(), 1);
         let mlp = fused
@@ -469,39 +441,8 @@ mod tests {
         assert_eq!(gelus, [true, true, true, false], "{:?}", mlp.layers);
         assert_eq!(mlp.layers[0].inputs, 4, "the four pair features");
         // 2 events of 37 particles: 703 pairs, two full tiles and a partial one.
-        let (n, p) = (2, 37);
-        let inputs = |model: &TypedModel| -> TVec<TValue> {
-            let mut vectors = values(n * 4 * p, 2);
-            for e in 0..n {
-                for k in 0..p {
-                    let at = |c: usize| e * 4 * p + c * p + k;
-                    let p2: f32 = (0..3).map(|c| vectors[at(c)].powi(2)).sum();
-                    vectors[at(3)] = p2.sqrt() + 0.1;
-                }
-            }
-            let data = [values(n * 19 * p, 1), vectors, vec![1.0; n * p]];
-            assert_eq!(model.inputs.len(), 3);
-            data.iter()
-                .zip([19, 4, 1])
-                .map(|(v, c)| Tensor::from_shape(&[n, c, p], v).unwrap().into_tvalue())
-                .collect()
-        };
-        let run = |model: TypedModel| {
-            let out = model.into_runnable().unwrap().run(inputs(&plain)).unwrap();
-            out[0]
-                .to_plain_array_view::<f32>()
-                .unwrap()
-                .iter()
-                .copied()
-                .collect::<Vec<f32>>()
-        };
-        let (want, got) = (run(plain.clone()), run(fused));
-        assert_eq!(want.len(), got.len());
-        let worst = want
-            .iter()
-            .zip(&got)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f32::max);
+        let inputs = tiny_part_inputs(2, 37);
+        let worst = max_difference(&run(plain, &inputs), &run(fused, &inputs));
         assert!(worst < 1e-5, "worst difference {worst}");
     }
 }

@@ -6,11 +6,14 @@
 //! which made these two nodes most of the run time; here a tuple is a row-major offset and a
 //! `memcpy` of its slice. Same semantics (ONNX: later tuples win, negative indices count from
 //! the end, out-of-range indices are errors), checked against onnxruntime by the ParT parity
-//! test.
+//! test. Where the indices are a concatenation of broadcast coordinates, as ParT builds them,
+//! [`ScatterNdByCoordinates`] reads the coordinates without the concatenated tensor.
 
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
-use tract_onnx::tract_core::ops::array::{ScatterNd, ScatterReduction};
+use tract_onnx::tract_core::ops::array::{
+    MultiBroadcastTo, ScatterNd, ScatterReduction, TypedConcat,
+};
 
 /// `ScatterND` with reduction `none` on plain (copyable) tensors, by offsets and slice copies.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -29,13 +32,7 @@ impl EvalOp for FastScatterNd {
 
     fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
         let (data, indices, updates) = args_3!(inputs);
-        if data.datum_type() != updates.datum_type() || !data.datum_type().is_copy() {
-            bail!(
-                "ScatterND: data {:?} and updates {:?} must be one plain type",
-                data.datum_type(),
-                updates.datum_type()
-            );
-        }
+        check_plain(&data, &updates)?;
         let indices = indices.cast_to::<i64>()?;
         let tuple = indices.shape().last().copied().unwrap_or(0);
         let mut data = data.into_tensor();
@@ -64,6 +61,18 @@ impl TypedOp for FastScatterNd {
     }
 }
 
+/// One coordinate of every index tuple: the tuple at row-major position `m` of the index
+/// space reads `values[offset + Σ_d m_d · strides[d]]` (a stride of 0 broadcasts).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Coordinate<'a> {
+    /// Where the coordinate's values are.
+    pub values: &'a [i64],
+    /// The first tuple's value.
+    pub offset: usize,
+    /// One stride per axis of the index space.
+    pub strides: Vec<usize>,
+}
+
 /// Writes `updates` into `data` (row-major, `shape`, `elem` bytes per element) at the index
 /// tuples `idx` (`tuple` coordinates each, addressing the leading axes); each tuple copies one
 /// slice of the trailing axes.
@@ -75,14 +84,44 @@ pub fn scatter_bytes(
     tuple: usize,
     updates: &[u8],
 ) -> Result<(), String> {
-    if tuple == 0 || tuple > shape.len() || idx.len() % tuple != 0 {
+    if tuple == 0 || idx.len() % tuple != 0 {
+        return Err(format!(
+            "index tuples of {tuple} coordinates for data of rank {}",
+            shape.len()
+        ));
+    }
+    let count = idx.len() / tuple;
+    let coordinates: Vec<Coordinate> = (0..tuple)
+        .map(|k| Coordinate {
+            values: idx,
+            offset: k,
+            strides: vec![tuple],
+        })
+        .collect();
+    scatter_by_coordinates(data, shape, elem, &[count], &coordinates, updates)
+}
+
+/// Writes `updates` into `data` (row-major, `shape`, `elem` bytes per element): the tuple at
+/// each position of the index space `space` takes one coordinate from each of `coordinates`
+/// (addressing the leading axes) and copies one slice of the trailing axes. Tuples are
+/// written in row-major order of the space (later ones win, as ONNX says).
+pub fn scatter_by_coordinates(
+    data: &mut [u8],
+    shape: &[usize],
+    elem: usize,
+    space: &[usize],
+    coordinates: &[Coordinate],
+    updates: &[u8],
+) -> Result<(), String> {
+    let tuple = coordinates.len();
+    if tuple == 0 || tuple > shape.len() {
         return Err(format!(
             "index tuples of {tuple} coordinates for data of rank {}",
             shape.len()
         ));
     }
     let slice = shape[tuple..].iter().product::<usize>() * elem;
-    let count = idx.len() / tuple;
+    let count = space.iter().product::<usize>();
     if updates.len() != count * slice || data.len() != shape.iter().product::<usize>() * elem {
         return Err(format!(
             "{count} index tuples, {} update bytes, expected {}",
@@ -90,25 +129,170 @@ pub fn scatter_bytes(
             count * slice
         ));
     }
-    for (t, coords) in idx.chunks_exact(tuple).enumerate() {
-        let mut offset = 0usize;
-        for (&i, &dim) in coords.iter().zip(shape) {
-            let i = if i < 0 { i + dim as i64 } else { i };
-            if i < 0 || i as usize >= dim {
-                return Err(format!(
-                    "index {coords:?} out of bounds for shape {shape:?}"
-                ));
-            }
-            offset = offset * dim + i as usize;
+    for c in coordinates {
+        let last = c.offset
+            + space
+                .iter()
+                .zip(&c.strides)
+                .map(|(d, s)| d.saturating_sub(1) * s)
+                .sum::<usize>();
+        if c.strides.len() != space.len() || (count > 0 && last >= c.values.len()) {
+            return Err(format!(
+                "a coordinate of {} values cannot cover the index space {space:?}",
+                c.values.len()
+            ));
         }
-        data[offset * slice..(offset + 1) * slice]
-            .copy_from_slice(&updates[t * slice..(t + 1) * slice]);
+    }
+    // The innermost axis runs as a plain loop; the outer positions set each coordinate's base.
+    let inner = space.last().copied().unwrap_or(1);
+    let outer_axes = &space[..space.len().saturating_sub(1)];
+    let mut base = vec![0usize; tuple];
+    let mut tuple_values = vec![0i64; tuple];
+    for o in 0..count.checked_div(inner).unwrap_or(0) {
+        let mut rest = o;
+        for (k, c) in coordinates.iter().enumerate() {
+            base[k] = c.offset;
+        }
+        for (d, &dim) in outer_axes.iter().enumerate().rev() {
+            let m = rest % dim;
+            rest /= dim;
+            for (k, c) in coordinates.iter().enumerate() {
+                base[k] += m * c.strides[d];
+            }
+        }
+        for j in 0..inner {
+            let mut offset = 0usize;
+            for (k, c) in coordinates.iter().enumerate() {
+                let step = c.strides.last().copied().unwrap_or(0);
+                tuple_values[k] = c.values[base[k] + j * step];
+            }
+            for (&i, &dim) in tuple_values.iter().zip(shape) {
+                let i = if i < 0 { i + dim as i64 } else { i };
+                if i < 0 || i as usize >= dim {
+                    return Err(format!(
+                        "index {tuple_values:?} out of bounds for shape {shape:?}"
+                    ));
+                }
+                offset = offset * dim + i as usize;
+            }
+            let t = o * inner + j;
+            data[offset * slice..(offset + 1) * slice]
+                .copy_from_slice(&updates[t * slice..(t + 1) * slice]);
+        }
     }
     Ok(())
 }
 
-/// Replaces every plain-typed, reduction-free `ScatterND` of `model` by [`FastScatterNd`];
-/// returns how many it replaced.
+/// `ScatterND` (reduction `none`, plain types) whose index tuples arrive as one tensor per
+/// coordinate instead of one concatenated index tensor.
+///
+/// Why: ParT's pair embedding builds its two `[N, heads, pairs, 4]` int64 index tensors by
+/// broadcasting four coordinate tensors (event, head, row, column) and concatenating them on
+/// the last axis, about 34 MB per event at P = 256, only for the scatter to read them back.
+/// This operator reads the small coordinate tensors where they are, broadcasting on the fly.
+/// Inputs: `data`, `updates`, then one coordinate per addressed axis, each of the index
+/// tensor's rank with a trailing axis of 1 and every other axis either the index space's or 1.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct ScatterNdByCoordinates;
+
+impl Op for ScatterNdByCoordinates {
+    fn name(&self) -> StaticName {
+        "ScatterNdByCoordinates".into()
+    }
+
+    op_as_typed_op!();
+}
+
+impl EvalOp for ScatterNdByCoordinates {
+    op_out_of_plan!();
+
+    fn eval(&self, _ctx: &EvalContext, mut inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+        if inputs.len() < 3 {
+            bail!(
+                "ScatterND by coordinates: {} inputs, expected at least 3",
+                inputs.len()
+            );
+        }
+        let coordinates: TVec<TValue> = inputs.drain(2..).collect();
+        let (data, updates) = args_2!(inputs);
+        check_plain(&data, &updates)?;
+        let rank = coordinates[0].rank();
+        if rank == 0 || updates.rank() < rank - 1 {
+            bail!(
+                "ScatterND by coordinates: coordinates of rank {rank}, updates {:?}",
+                updates.shape()
+            );
+        }
+        let space: TVec<usize> = updates.shape()[..rank - 1].into();
+        let cast: TVec<Cow<Tensor>> = coordinates
+            .iter()
+            .map(|c| c.cast_to::<i64>())
+            .collect::<TractResult<_>>()?;
+        let mut views = Vec::with_capacity(cast.len());
+        for c in &cast {
+            let dims = c.shape();
+            let fits = dims.len() == rank
+                && dims[rank - 1] == 1
+                && dims.iter().zip(&space).all(|(d, s)| d == s || *d == 1);
+            if !fits {
+                bail!(
+                    "ScatterND by coordinates: coordinate {dims:?} for the index space {space:?}"
+                );
+            }
+            // Row-major strides over the index space, 0 on broadcast axes.
+            let mut strides = vec![0usize; rank - 1];
+            let mut stride = 1;
+            for d in (0..rank - 1).rev() {
+                if dims[d] != 1 {
+                    strides[d] = stride;
+                }
+                stride *= dims[d];
+            }
+            views.push(Coordinate {
+                values: c.try_as_plain_ram()?.as_slice::<i64>()?,
+                offset: 0,
+                strides,
+            });
+        }
+        let mut data = data.into_tensor();
+        let shape: TVec<usize> = data.shape().into();
+        let elem = data.datum_type().size_of();
+        let src = updates.try_as_plain_ram()?;
+        scatter_by_coordinates(
+            data.as_bytes_mut(),
+            &shape,
+            elem,
+            &space,
+            &views,
+            src.as_bytes(),
+        )
+        .map_err(|e| format_err!("ScatterND: {e}"))?;
+        Ok(tvec!(data.into_tvalue()))
+    }
+}
+
+impl TypedOp for ScatterNdByCoordinates {
+    as_op!();
+
+    fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
+        Ok(tvec!(inputs[0].datum_type.fact(inputs[0].shape.to_tvec())))
+    }
+}
+
+fn check_plain(data: &TValue, updates: &TValue) -> TractResult<()> {
+    if data.datum_type() != updates.datum_type() || !data.datum_type().is_copy() {
+        bail!(
+            "ScatterND: data {:?} and updates {:?} must be one plain type",
+            data.datum_type(),
+            updates.datum_type()
+        );
+    }
+    Ok(())
+}
+
+/// Replaces every plain-typed, reduction-free `ScatterND` of `model`: by
+/// [`ScatterNdByCoordinates`] where its indices are a last-axis concatenation of broadcast
+/// coordinates, by [`FastScatterNd`] otherwise. Returns how many it replaced.
 pub fn use_fast_scatters(model: &mut TypedModel) -> TractResult<usize> {
     let mut replaced = 0;
     for id in 0..model.nodes().len() {
@@ -121,12 +305,107 @@ pub fn use_fast_scatters(model: &mut TypedModel) -> TractResult<usize> {
             replaced += 1;
         }
     }
+    // Node ids change with every patch: look again from the start after each.
+    while let Some((id, coordinates)) = (0..model.nodes().len())
+        .find_map(|id| {
+            concatenated_coordinates(model, id)
+                .map(|found| found.map(|c| (id, c)))
+                .transpose()
+        })
+        .transpose()?
+    {
+        let node = model.node(id);
+        let (name, data, updates) = (node.name.clone(), node.inputs[0], node.inputs[2]);
+        let rank = model.outlet_fact(node.inputs[1])?.rank();
+        let mut patch = TypedModelPatch::new("scatter_nd_by_coordinates");
+        let mut wires = tvec![
+            patch.tap_model(model, data)?,
+            patch.tap_model(model, updates)?
+        ];
+        for (k, (source, add_last)) in coordinates.into_iter().enumerate() {
+            let mut wire = patch.tap_model(model, source)?;
+            if add_last {
+                let at = patch.outlet_fact(wire)?.rank();
+                wire = patch.wire_node(
+                    format!("{name}.coordinate{k}.last"),
+                    AxisOp::Add(at),
+                    &[wire],
+                )?[0];
+            }
+            while patch.outlet_fact(wire)?.rank() < rank {
+                wire = patch.wire_node(
+                    format!(
+                        "{name}.coordinate{k}.lead{}",
+                        patch.outlet_fact(wire)?.rank()
+                    ),
+                    AxisOp::Add(0),
+                    &[wire],
+                )?[0];
+            }
+            wires.push(wire);
+        }
+        let out = patch.wire_node(
+            format!("{name}.by_coordinates"),
+            ScatterNdByCoordinates,
+            &wires,
+        )?;
+        patch.shunt_outside(model, id.into(), out[0])?;
+        patch.apply(model)?;
+        model.compact()?;
+    }
     Ok(replaced)
+}
+
+/// If node `id` is a [`FastScatterNd`] whose indices are a last-axis `Concat` of one-wide
+/// coordinates that are broadcasts: each coordinate before its broadcast, and whether it
+/// lacks the trailing axis of 1 (the graph added it after broadcasting).
+fn concatenated_coordinates(
+    model: &TypedModel,
+    id: usize,
+) -> TractResult<Option<Vec<(OutletId, bool)>>> {
+    let node = model.node(id);
+    if !node.op_is::<FastScatterNd>() {
+        return Ok(None);
+    }
+    let concat = model.node(node.inputs[1].node);
+    let rank = model.outlet_fact(node.inputs[1])?.rank();
+    let Some(op) = concat.op_as::<TypedConcat>() else {
+        return Ok(None);
+    };
+    if rank == 0 || op.axis != rank - 1 {
+        return Ok(None);
+    }
+    let mut coordinates = Vec::new();
+    for input in &concat.inputs {
+        let fact = model.outlet_fact(*input)?;
+        if fact.rank() != rank || fact.shape[rank - 1] != 1.to_dim() {
+            return Ok(None);
+        }
+        let producer = model.node(input.node);
+        let coordinate = if producer.op_is::<MultiBroadcastTo>() {
+            (producer.inputs[0], false)
+        } else if producer.op_as::<AxisOp>() == Some(&AxisOp::Add(rank - 1))
+            && model
+                .node(producer.inputs[0].node)
+                .op_is::<MultiBroadcastTo>()
+        {
+            (model.node(producer.inputs[0].node).inputs[0], true)
+        } else {
+            (*input, false)
+        };
+        let int = model.outlet_fact(coordinate.0)?.datum_type.is_integer();
+        if !int || model.outlet_fact(coordinate.0)?.rank() + usize::from(coordinate.1) > rank {
+            return Ok(None);
+        }
+        coordinates.push(coordinate);
+    }
+    Ok(Some(coordinates))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs};
 
     fn scatter(
         data: &mut [f32],
@@ -160,5 +439,74 @@ mod tests {
             scatter(&mut m, &[2, 3], &[0, 0], 2, &[1.0, 2.0]).is_err(),
             "too many updates"
         );
+    }
+
+    #[test]
+    fn coordinates_broadcast_over_the_index_space() {
+        // Index space 2 x 3 into a 2 x 3 matrix: the row is one value per space row
+        // (broadcast over columns), the column one value per space column (broadcast over
+        // rows): the tuple (r, c) at (r, c), i.e. a copy.
+        let rows = [0i64, 1];
+        let cols = [0i64, -2, 2];
+        let coordinates = [
+            Coordinate {
+                values: &rows,
+                offset: 0,
+                strides: vec![1, 0],
+            },
+            Coordinate {
+                values: &cols,
+                offset: 0,
+                strides: vec![0, 1],
+            },
+        ];
+        let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_ne_bytes()).collect::<Vec<u8>>();
+        let updates = [1.0f32, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let mut data = vec![0u8; 24];
+        scatter_by_coordinates(
+            &mut data,
+            &[2, 3],
+            4,
+            &[2, 3],
+            &coordinates,
+            &bytes(&updates),
+        )
+        .unwrap();
+        assert_eq!(data, bytes(&updates));
+        let short = [
+            coordinates[0].clone(),
+            Coordinate {
+                values: &cols,
+                offset: 1,
+                ..coordinates[1].clone()
+            },
+        ];
+        let err = scatter_by_coordinates(&mut data, &[2, 3], 4, &[2, 3], &short, &bytes(&updates))
+            .unwrap_err();
+        assert!(err.contains("cannot cover"), "{err}");
+    }
+
+    #[test]
+    fn the_tiny_parts_pair_scatters_read_coordinates_and_match_tract() {
+        let plain = tiny_part();
+        let mut fast = plain.clone();
+        assert_eq!(use_fast_scatters(&mut fast).unwrap(), 2);
+        let by_coordinates = fast
+            .nodes()
+            .iter()
+            .filter(|n| n.op_is::<ScatterNdByCoordinates>())
+            .count();
+        assert_eq!(
+            by_coordinates, 2,
+            "both pair scatters read their coordinates"
+        );
+        assert!(
+            !fast.nodes().iter().any(|n| n.op_is::<TypedConcat>()
+                && fast.outlet_fact(n.id.into()).unwrap().datum_type == i64::datum_type()),
+            "no int64 index tensor is concatenated any more"
+        );
+        let inputs = tiny_part_inputs(3, 29);
+        let worst = max_difference(&run(plain, &inputs), &run(fast, &inputs));
+        assert!(worst < 1e-6, "worst difference {worst}");
     }
 }
