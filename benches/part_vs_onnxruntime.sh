@@ -10,6 +10,7 @@
 # and 2. With 2 threads hh4b runs two batches at once, onnxruntime one batch on 2 intra-op
 # threads: both figures are wall time per event. Needs `cargo build --release --bin hh4b` and
 # the venv with onnxruntime. N_PF_LIST, BATCH_LIST and THREADS_LIST (space-separated) override the shapes.
+# HH4B_BEFORE=<another hh4b binary> adds its column (e.g. a build before an optimisation).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 model=${1:-../shared/models/part_paper_random.onnx}
@@ -19,13 +20,18 @@ python=${PYTHON:-.venv/bin/python}
 value() { awk -F' = ' '/^ms_per_item/ {print $2}'; }
 grep -m1 "model name" /proc/cpuinfo
 echo "cores: $(nproc); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-printf "%-6s %-6s %-8s %-14s %-14s %s\n" n_pf batch threads "hh4b ms/ev" "ort ms/ev" "hh4b/ort speed"
+before=${HH4B_BEFORE:-}
+printf "%-6s %-6s %-8s %-14s %-14s %-14s %s\n" n_pf batch threads "hh4b ms/ev" "ort ms/ev" "hh4b/ort speed" "${before:+before ms/ev}"
 for n_pf in ${N_PF_LIST:-256 213}; do
   for batch in ${BATCH_LIST:-1 4}; do
     for t in ${THREADS_LIST:-1 2}; do
       ours=$("$hh4b" model-bench "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
       theirs=$("$python" benches/model_bench_ort.py "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
-      printf "%-6s %-6s %-8s %-14s %-14s %.2f\n" "$n_pf" "$batch" "$t" "$ours" "$theirs" "$(echo "$theirs / $ours" | bc -l)"
+      old=""
+      if [ -n "$before" ]; then
+        old=$("$before" model-bench "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
+      fi
+      printf "%-6s %-6s %-8s %-14s %-14s %-14.2f %s\n" "$n_pf" "$batch" "$t" "$ours" "$theirs" "$(echo "$theirs / $ours" | bc -l)" "$old"
     done
   done
 done
