@@ -69,6 +69,11 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
         1,
         "the pair embedding's MLP runs as one fused operator"
     );
+    assert_eq!(
+        model.bias_softmaxes(),
+        2,
+        "both particle blocks add their attention bias inside the softmax"
+    );
     let r = reference();
     for (item, expected) in r.items.iter().zip(&r.softmax) {
         let out = model.run(1, item.len, item.inputs.clone()).unwrap();

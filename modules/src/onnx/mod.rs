@@ -1,10 +1,14 @@
 //! The generic ONNX runner on tract, shared by every model module (SophonAK4, ParT).
 //!
-//! [`OnnxModel::shared`] loads a file once per process (folding exporter-made `If` nodes on
-//! the way, see [`fold_if`], and running `ScatterND` with [`scatter::FastScatterNd`]); [`run_items`] feeds variable-length items at their real length,
-//! batched by similar length and run in parallel with rayon.
+//! [`OnnxModel::shared`] loads a file once per process, folding exporter-made `If` nodes on
+//! the way ([`fold_if`]) and rewriting what tract runs slowly after its decluttering: faster
+//! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
+//! the attention bias added inside the softmax ([`bias_softmax`]). Each pass is checked
+//! against tract's own graph in its unit tests. [`run_items`] feeds variable-length items at
+//! their real length, batched by similar length and run in parallel with rayon.
 
 pub mod bench;
+pub mod bias_softmax;
 pub mod fold_if;
 pub mod model;
 pub mod pointwise_mlp;

@@ -4,8 +4,10 @@
 //! particles) with `N` and `P` dynamic, and the first output is `[N, K]`. The file is read as
 //! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
 //! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND` and
-//! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator.
+//! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator and
+//! [`fuse_bias_softmaxes`] adds the attention bias inside the softmax.
 
+use super::bias_softmax::fuse_bias_softmaxes;
 use super::fold_if::{FoldedIf, fold_static_ifs};
 use super::pointwise_mlp::fuse_pointwise_mlps;
 use super::scatter::use_fast_scatters;
@@ -54,6 +56,7 @@ pub struct OnnxModel {
     folded: Vec<FoldedIf>,
     fast_scatters: usize,
     pointwise_mlps: usize,
+    bias_softmaxes: usize,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -66,6 +69,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("folded", &self.folded)
             .field("fast_scatters", &self.fast_scatters)
             .field("pointwise_mlps", &self.pointwise_mlps)
+            .field("bias_softmaxes", &self.bias_softmaxes)
             .finish()
     }
 }
@@ -109,6 +113,7 @@ impl OnnxModel {
             .map_err(cannot)?;
         let fast_scatters = use_fast_scatters(&mut typed).map_err(cannot)?;
         let pointwise_mlps = fuse_pointwise_mlps(&mut typed).map_err(cannot)?;
+        let bias_softmaxes = fuse_bias_softmaxes(&mut typed).map_err(cannot)?;
         let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
@@ -120,6 +125,7 @@ impl OnnxModel {
             folded,
             fast_scatters,
             pointwise_mlps,
+            bias_softmaxes,
             plan,
         })
     }
@@ -153,6 +159,12 @@ impl OnnxModel {
     /// [`PointwiseMlp`](super::pointwise_mlp::PointwiseMlp).
     pub fn pointwise_mlps(&self) -> usize {
         self.pointwise_mlps
+    }
+
+    /// How many `Softmax(x + bias)` run as one
+    /// [`BiasSoftmax`](super::bias_softmax::BiasSoftmax).
+    pub fn bias_softmaxes(&self) -> usize {
+        self.bias_softmaxes
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.

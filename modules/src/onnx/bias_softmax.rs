@@ -1,0 +1,172 @@
+//! `Softmax(x + bias)` over the last axis as one pass per row.
+//!
+//! Why: every ParT attention block adds the pair-embedding bias (and the padding mask) to its
+//! `[N, heads, P, P]` attention scores and takes the softmax over the keys. tract runs the
+//! add and the softmax as two operators, each streaming the whole tensor through memory
+//! (4 MB per event and block at P = 256). Here each row gets its bias while it is in cache
+//! and goes straight through tract's own softmax kernels (maximum, exponentials with their
+//! sum, scaling), so the result is what tract's `Softmax` computes on the sum.
+
+use tract_onnx::prelude::*;
+use tract_onnx::tract_core::internal::*;
+use tract_onnx::tract_core::ops::binary::TypedBinOp;
+use tract_onnx::tract_core::ops::math::Add;
+use tract_onnx::tract_core::ops::nn::{Softmax, SoftmaxKind};
+use tract_onnx::tract_core::tract_linalg::routines::Func;
+
+/// `softmax(x + bias)` over the last axis; `x` and `bias` are f32 tensors of one shape.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct BiasSoftmax;
+
+impl Op for BiasSoftmax {
+    fn name(&self) -> StaticName {
+        "BiasSoftmax".into()
+    }
+
+    op_as_typed_op!();
+}
+
+impl EvalOp for BiasSoftmax {
+    op_out_of_plan!();
+
+    fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+        let (x, bias) = args_2!(inputs);
+        if x.shape() != bias.shape() || x.rank() == 0 {
+            bail!(
+                "BiasSoftmax: scores {:?} and bias {:?}",
+                x.shape(),
+                bias.shape()
+            );
+        }
+        let row = x.shape()[x.rank() - 1];
+        let mut out = x.into_tensor();
+        let bias = bias.try_as_plain_ram()?;
+        let bias = bias.as_slice::<f32>()?;
+        let mut plain = out.try_as_plain_ram_mut()?;
+        let scores = plain.as_slice_mut::<f32>()?;
+        if row > 0 {
+            let max = Func::ReduceMax.reduce_f32()?;
+            let exp_sum = Func::Softmax2.map_reduce_f32()?;
+            let scale = Func::MulByScalar.ew_f32_param()?;
+            for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
+                scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
+                let m = max.run(scores)?;
+                let sum = exp_sum.run_with_params(scores, m)?;
+                scale.run_with_params(scores, sum.recip())?;
+            }
+        }
+        drop(plain);
+        Ok(tvec!(out.into_tvalue()))
+    }
+}
+
+impl TypedOp for BiasSoftmax {
+    as_op!();
+
+    fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
+        Ok(tvec!(f32::fact(inputs[0].shape.to_tvec())))
+    }
+}
+
+/// Replaces every float softmax over the last axis of an `Add` of two f32 tensors of one
+/// shape (read by the softmax alone) by [`BiasSoftmax`]; returns how many it replaced.
+pub fn fuse_bias_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
+    let mut fused = 0;
+    // Node ids change with every patch: look again from the start after each.
+    while let Some(id) = (0..model.nodes().len())
+        .find_map(|id| fusable(model, id).map(|ok| ok.then_some(id)).transpose())
+        .transpose()?
+    {
+        let softmax = model.node(id);
+        let add = model.node(softmax.inputs[0].node);
+        let name = softmax.name.clone();
+        let mut patch = TypedModelPatch::new("fuse_bias_softmax");
+        let taps = patch.taps(model, &add.inputs)?;
+        let out = patch.wire_node(format!("{name}.bias_softmax"), BiasSoftmax, &taps)?;
+        patch.shunt_outside(model, id.into(), out[0])?;
+        patch.apply(model)?;
+        model.compact()?;
+        fused += 1;
+    }
+    Ok(fused)
+}
+
+/// Whether node `id` is a softmax [`fuse_bias_softmaxes`] can fuse with the `Add` before it.
+fn fusable(model: &TypedModel, id: usize) -> TractResult<bool> {
+    let node = model.node(id);
+    let Some(softmax) = node.op_as::<Softmax>() else {
+        return Ok(false);
+    };
+    let fact = model.outlet_fact(id.into())?;
+    let last_axis = fact.rank() > 0 && *softmax.axes == [fact.rank() - 1];
+    if !last_axis || softmax.kind != SoftmaxKind::Softmax || softmax.quant_output_dt.is_some() {
+        return Ok(false);
+    }
+    let add = model.node(node.inputs[0].node);
+    let single_reader = add.outputs.len() == 1 && add.outputs[0].successors.len() == 1;
+    if !add.op_as::<TypedBinOp>().is_some_and(|op| op.0.is::<Add>()) || !single_reader {
+        return Ok(false);
+    }
+    let (a, b) = (
+        model.outlet_fact(add.inputs[0])?,
+        model.outlet_fact(add.inputs[1])?,
+    );
+    let f32_only = [a, b, fact]
+        .iter()
+        .all(|f| f.datum_type == f32::datum_type());
+    Ok(f32_only && a.shape == b.shape && a.shape == fact.shape)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+
+    /// `BiasSoftmax` alone as a model over `shape`d inputs.
+    fn run_alone(x: &[f32], bias: &[f32], shape: &[usize]) -> TractResult<Vec<f32>> {
+        let mut model = TypedModel::default();
+        let a = model.add_source("x", f32::fact(shape))?;
+        let b = model.add_source("bias", f32::fact(shape))?;
+        let out = model.wire_node("bias_softmax", BiasSoftmax, &[a, b])?;
+        model.select_output_outlets(&out)?;
+        let inputs = [x, bias].map(|v| Tensor::from_shape(shape, v).unwrap().into_tvalue());
+        let out = model.into_runnable()?.run(inputs.into_iter().collect())?;
+        Ok(out[0]
+            .to_plain_array_view::<f32>()?
+            .iter()
+            .copied()
+            .collect())
+    }
+
+    #[test]
+    fn rows_get_their_bias_then_a_softmax() {
+        let x = values(6, 3);
+        let bias = [0.0f32, 1.0, -1.0, 2.0, 0.0, 0.5];
+        let got = run_alone(&x, &bias, &[2, 3]).unwrap();
+        for r in 0..2 {
+            let z: Vec<f64> = (0..3)
+                .map(|k| (x[3 * r + k] + bias[3 * r + k]) as f64)
+                .collect();
+            let sum: f64 = z.iter().map(|v| v.exp()).sum();
+            for k in 0..3 {
+                let want = z[k].exp() / sum;
+                assert!(
+                    (got[3 * r + k] as f64 - want).abs() < 1e-6,
+                    "row {r}: {got:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_tiny_parts_attention_softmaxes_fuse_and_match_tract() {
+        let plain = tiny_part();
+        let mut fused = plain.clone();
+        // The tiny model's two particle blocks; its class block's mask has another shape
+        // than its scores (broadcast), which stays with tract.
+        assert_eq!(fuse_bias_softmaxes(&mut fused).unwrap(), 2);
+        let inputs = tiny_part_inputs(2, 23);
+        let worst = max_difference(&run(plain, &inputs), &run(fused, &inputs));
+        assert!(worst < 1e-6, "worst difference {worst}");
+    }
+}
