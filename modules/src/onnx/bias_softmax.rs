@@ -7,6 +7,7 @@
 //! and goes straight through tract's own softmax kernels (maximum, exponentials with their
 //! sum, scaling), so the result is what tract's `Softmax` computes on the sum.
 
+use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
@@ -71,24 +72,20 @@ impl TypedOp for BiasSoftmax {
 /// Replaces every float softmax over the last axis of an `Add` of two f32 tensors of one
 /// shape (read by the softmax alone) by [`BiasSoftmax`]; returns how many it replaced.
 pub fn fuse_bias_softmaxes(model: &mut TypedModel) -> TractResult<usize> {
-    let mut fused = 0;
-    // Node ids change with every patch: look again from the start after each.
-    while let Some(id) = (0..model.nodes().len())
-        .find_map(|id| fusable(model, id).map(|ok| ok.then_some(id)).transpose())
-        .transpose()?
-    {
-        let softmax = model.node(id);
-        let add = model.node(softmax.inputs[0].node);
-        let name = softmax.name.clone();
-        let mut patch = TypedModelPatch::new("fuse_bias_softmax");
-        let taps = patch.taps(model, &add.inputs)?;
-        let out = patch.wire_node(format!("{name}.bias_softmax"), BiasSoftmax, &taps)?;
-        patch.shunt_outside(model, id.into(), out[0])?;
-        patch.apply(model)?;
-        model.compact()?;
-        fused += 1;
-    }
-    Ok(fused)
+    rewrite_all(
+        model,
+        |model, id| Ok(fusable(model, id)?.then_some(())),
+        |model, id, ()| {
+            let softmax = model.node(id);
+            let add = model.node(softmax.inputs[0].node);
+            let mut patch = TypedModelPatch::new("fuse_bias_softmax");
+            let taps = patch.taps(model, &add.inputs)?;
+            let name = format!("{}.bias_softmax", softmax.name);
+            let out = patch.wire_node(name, BiasSoftmax, &taps)?;
+            patch.shunt_outside(model, id.into(), out[0])?;
+            Ok(patch)
+        },
+    )
 }
 
 /// Whether node `id` is a softmax [`fuse_bias_softmaxes`] can fuse with the `Add` before it.

@@ -12,6 +12,7 @@ pub mod bias_softmax;
 pub mod fold_if;
 pub mod model;
 pub mod pointwise_mlp;
+mod rewrite;
 pub mod runner;
 pub mod scatter;
 #[cfg(test)]

@@ -14,6 +14,7 @@
 //! a `GeluExact`, repeated. Anything else is left to tract. Parity with tract's own evaluation
 //! is a unit test here; parity of whole models with onnxruntime is the ParT parity test.
 
+use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
@@ -234,37 +235,21 @@ impl TypedOp for PointwiseMlp {
 /// Replaces every chain of 1×1 convolutions (as tract declutters them) in `model` by one
 /// [`PointwiseMlp`]; returns how many chains it replaced.
 pub fn fuse_pointwise_mlps(model: &mut TypedModel) -> TractResult<usize> {
-    let mut fused = 0;
-    loop {
-        let Some((first, last, layers)) = (0..model.nodes().len())
-            .find_map(|id| chain_from(model, id).transpose())
-            .transpose()?
-        else {
-            return Ok(fused);
-        };
-        let name = model.node(first).name.clone();
-        let input = model.node(first).inputs[0];
+    rewrite_all(model, chain_from, |model, first, (last, layers)| {
+        let node = model.node(first);
         let mut patch = TypedModelPatch::new("fuse_pointwise_mlp");
-        let tap = patch.tap_model(model, input)?;
-        let wire = patch.wire_node(
-            format!("{name}.pointwise_mlp"),
-            PointwiseMlp { layers },
-            &[tap],
-        )?;
+        let tap = patch.tap_model(model, node.inputs[0])?;
+        let name = format!("{}.pointwise_mlp", node.name);
+        let wire = patch.wire_node(name, PointwiseMlp { layers }, &[tap])?;
         patch.shunt_outside(model, last.into(), wire[0])?;
-        patch.apply(model)?;
-        model.compact()?;
-        fused += 1;
-    }
+        Ok(patch)
+    })
 }
 
-/// The chain of layers starting at node `id` if it is an einsum of a layer: its first and
-/// last nodes and the layers. The model's nodes are in evaluation order (`compact` keeps
-/// them so), so the first einsum of a chain is found before the ones following it.
-fn chain_from(
-    model: &TypedModel,
-    id: usize,
-) -> TractResult<Option<(usize, usize, Vec<PointwiseLayer>)>> {
+/// The chain of layers starting at node `id` if it is an einsum of a layer: its last node and
+/// the layers. [`rewrite_all`] tries nodes in evaluation order, so the first einsum of a
+/// chain is found before the ones following it.
+fn chain_from(model: &TypedModel, id: usize) -> TractResult<Option<(usize, Vec<PointwiseLayer>)>> {
     let Some((mut last, layer)) = layer_at(model, id)? else {
         return Ok(None);
     };
@@ -278,7 +263,7 @@ fn chain_from(
             _ => break,
         }
     }
-    Ok(Some((id, last, layers)))
+    Ok(Some((last, layers)))
 }
 
 /// The layer whose einsum is node `id`: the node ending it (the einsum, its bias `Add` or the

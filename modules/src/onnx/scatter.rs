@@ -9,6 +9,7 @@
 //! test. Where the indices are a concatenation of broadcast coordinates, as ParT builds them,
 //! [`ScatterNdByCoordinates`] reads the coordinates without the concatenated tensor.
 
+use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::array::{
@@ -305,22 +306,14 @@ pub fn use_fast_scatters(model: &mut TypedModel) -> TractResult<usize> {
             replaced += 1;
         }
     }
-    // Node ids change with every patch: look again from the start after each.
-    while let Some((id, coordinates)) = (0..model.nodes().len())
-        .find_map(|id| {
-            concatenated_coordinates(model, id)
-                .map(|found| found.map(|c| (id, c)))
-                .transpose()
-        })
-        .transpose()?
-    {
+    rewrite_all(model, concatenated_coordinates, |model, id, coordinates| {
         let node = model.node(id);
-        let (name, data, updates) = (node.name.clone(), node.inputs[0], node.inputs[2]);
+        let name = &node.name;
         let rank = model.outlet_fact(node.inputs[1])?.rank();
         let mut patch = TypedModelPatch::new("scatter_nd_by_coordinates");
         let mut wires = tvec![
-            patch.tap_model(model, data)?,
-            patch.tap_model(model, updates)?
+            patch.tap_model(model, node.inputs[0])?,
+            patch.tap_model(model, node.inputs[2])?
         ];
         for (k, (source, add_last)) in coordinates.into_iter().enumerate() {
             let mut wire = patch.tap_model(model, source)?;
@@ -350,9 +343,8 @@ pub fn use_fast_scatters(model: &mut TypedModel) -> TractResult<usize> {
             &wires,
         )?;
         patch.shunt_outside(model, id.into(), out[0])?;
-        patch.apply(model)?;
-        model.compact()?;
-    }
+        Ok(patch)
+    })?;
     Ok(replaced)
 }
 
