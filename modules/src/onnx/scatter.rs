@@ -144,41 +144,51 @@ pub fn scatter_by_coordinates(
             ));
         }
     }
-    // The innermost axis runs as a plain loop; the outer positions set each coordinate's base.
+    // Row-major strides of the addressed axes, in slices.
+    let mut multipliers = vec![1usize; tuple];
+    for k in (0..tuple.saturating_sub(1)).rev() {
+        multipliers[k] = multipliers[k + 1] * shape[k + 1];
+    }
+    // The innermost axis of the space runs as a plain loop. Coordinates that do not move
+    // along it (ParT's event and head) add one fixed offset per outer position. The others
+    // (its row and column) give one offset per tuple, computed again only when the outer
+    // position reads them from elsewhere: ParT's broadcast over events and heads reuses them.
     let inner = space.last().copied().unwrap_or(1);
     let outer_axes = &space[..space.len().saturating_sub(1)];
-    let mut base = vec![0usize; tuple];
-    let mut tuple_values = vec![0i64; tuple];
+    let mut offsets = vec![0usize; inner];
+    let mut offsets_read_from: Option<Vec<usize>> = None;
     for o in 0..count.checked_div(inner).unwrap_or(0) {
-        let mut rest = o;
+        let mut fixed = 0usize;
+        let mut varying = Vec::with_capacity(tuple);
+        let mut bases = Vec::with_capacity(tuple);
         for (k, c) in coordinates.iter().enumerate() {
-            base[k] = c.offset;
-        }
-        for (d, &dim) in outer_axes.iter().enumerate().rev() {
-            let m = rest % dim;
-            rest /= dim;
-            for (k, c) in coordinates.iter().enumerate() {
-                base[k] += m * c.strides[d];
+            let mut rest = o;
+            let mut base = c.offset;
+            for (d, &dim) in outer_axes.iter().enumerate().rev() {
+                base += (rest % dim) * c.strides[d];
+                rest /= dim;
             }
-        }
-        for j in 0..inner {
-            let mut offset = 0usize;
-            for (k, c) in coordinates.iter().enumerate() {
-                let step = c.strides.last().copied().unwrap_or(0);
-                tuple_values[k] = c.values[base[k] + j * step];
-            }
-            for (&i, &dim) in tuple_values.iter().zip(shape) {
-                let i = if i < 0 { i + dim as i64 } else { i };
-                if i < 0 || i as usize >= dim {
-                    return Err(format!(
-                        "index {tuple_values:?} out of bounds for shape {shape:?}"
-                    ));
+            match c.strides.last().copied().unwrap_or(0) {
+                0 => fixed += axis_index(c.values[base], k, shape)? * multipliers[k],
+                step => {
+                    varying.push((k, step));
+                    bases.push(base);
                 }
-                offset = offset * dim + i as usize;
             }
-            let t = o * inner + j;
-            data[offset * slice..(offset + 1) * slice]
-                .copy_from_slice(&updates[t * slice..(t + 1) * slice]);
+        }
+        if offsets_read_from.as_ref() != Some(&bases) {
+            offsets.fill(0);
+            for (&(k, step), &base) in varying.iter().zip(&bases) {
+                let values = coordinates[k].values[base..].iter().step_by(step);
+                for (offset, &i) in offsets.iter_mut().zip(values) {
+                    *offset += axis_index(i, k, shape)? * multipliers[k];
+                }
+            }
+            offsets_read_from = Some(bases);
+        }
+        let updates = &updates[o * inner * slice..(o + 1) * inner * slice];
+        for (&offset, update) in offsets.iter().zip(updates.chunks_exact(slice)) {
+            copy_slice(data, fixed + offset, update);
         }
     }
     Ok(())
@@ -278,6 +288,32 @@ impl TypedOp for ScatterNdByCoordinates {
     fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
         Ok(tvec!(inputs[0].datum_type.fact(inputs[0].shape.to_tvec())))
     }
+}
+
+/// Copies `update` into slice number `offset` of `data`, with a compile-time length for the
+/// common element sizes (a 4-byte move instead of a `memcpy` call per tuple).
+#[inline(always)]
+fn copy_slice(data: &mut [u8], offset: usize, update: &[u8]) {
+    fn fixed<const S: usize>(data: &mut [u8], offset: usize, update: &[u8]) {
+        data[offset * S..(offset + 1) * S].copy_from_slice(&update[..S]);
+    }
+    match update.len() {
+        4 => fixed::<4>(data, offset, update),
+        8 => fixed::<8>(data, offset, update),
+        n => data[offset * n..(offset + 1) * n].copy_from_slice(update),
+    }
+}
+
+/// `i` as an index into axis `k` of `shape`, negative values counting from the end.
+fn axis_index(i: i64, k: usize, shape: &[usize]) -> Result<usize, String> {
+    let dim = shape[k];
+    let wrapped = if i < 0 { i + dim as i64 } else { i };
+    if wrapped < 0 || wrapped as usize >= dim {
+        return Err(format!(
+            "index {i} out of bounds for axis {k} of shape {shape:?}"
+        ));
+    }
+    Ok(wrapped as usize)
 }
 
 fn check_plain(data: &TValue, updates: &TValue) -> TractResult<()> {
