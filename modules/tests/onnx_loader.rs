@@ -191,15 +191,16 @@ fn sophonak4_loads_as_it_is_on_disk() {
     assert_eq!(model.folded_ifs().len(), 1);
     assert!(model.folded_ifs()[0].taken_then);
     // The published tagger is a small ParT: its pair MLP and its eight particle blocks'
-    // softmaxes are fused as in the paper's model; its exporter computed the full pair matrix,
+    // attentions are fused as in the paper's model; its exporter computed the full pair matrix,
     // so it has no ScatterND. Its scores are checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
         (
             model.fast_scatters(),
             model.pointwise_mlps(),
-            model.bias_softmaxes()
+            model.bias_softmaxes(),
+            model.bias_attentions()
         ),
-        (0, 1, 8),
+        (0, 1, 8, 8),
         "{model:?}"
     );
     let err = model

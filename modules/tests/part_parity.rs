@@ -74,6 +74,11 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
         2,
         "both particle blocks add their attention bias inside the softmax"
     );
+    assert_eq!(
+        model.bias_attentions(),
+        2,
+        "both particle blocks run their attention one head at a time"
+    );
     let r = reference();
     for (item, expected) in r.items.iter().zip(&r.softmax) {
         let out = model.run(1, item.len, item.inputs.clone()).unwrap();

@@ -13,6 +13,8 @@ use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
 use tract_onnx::tract_core::ops::math::Add;
 use tract_onnx::tract_core::ops::nn::{Softmax, SoftmaxKind};
+use tract_onnx::tract_core::tract_linalg::element_wise::ElementWise;
+use tract_onnx::tract_core::tract_linalg::reduce::{MapReduce, Reduce};
 use tract_onnx::tract_core::tract_linalg::routines::Func;
 
 /// `softmax(x + bias)` over the last axis; `x` and `bias` are f32 tensors of one shape.
@@ -42,22 +44,55 @@ impl EvalOp for BiasSoftmax {
         let row = x.shape()[x.rank() - 1];
         let mut out = x.into_tensor();
         let bias = bias.try_as_plain_ram()?;
-        let bias = bias.as_slice::<f32>()?;
         let mut plain = out.try_as_plain_ram_mut()?;
-        let scores = plain.as_slice_mut::<f32>()?;
-        if row > 0 {
-            let max = Func::ReduceMax.reduce_f32()?;
-            let exp_sum = Func::Softmax2.map_reduce_f32()?;
-            let scale = Func::MulByScalar.ew_f32_param()?;
-            for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
-                scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
-                let m = max.run(scores)?;
-                let sum = exp_sum.run_with_params(scores, m)?;
-                scale.run_with_params(scores, sum.recip())?;
-            }
-        }
+        BiasedSoftmaxRows::new()?.run(
+            plain.as_slice_mut::<f32>()?,
+            bias.as_slice::<f32>()?,
+            row,
+        )?;
         drop(plain);
         Ok(tvec!(out.into_tvalue()))
+    }
+}
+
+/// tract's softmax kernels (maximum, exponentials with their sum, scaling), applied row by
+/// row to scores with their bias added while the row is in cache.
+pub struct BiasedSoftmaxRows {
+    max: Box<dyn Reduce<f32>>,
+    exp_sum: Box<dyn MapReduce<f32, f32>>,
+    scale: Box<dyn ElementWise<f32, f32>>,
+}
+
+impl BiasedSoftmaxRows {
+    /// The kernels tract picks for this machine.
+    pub fn new() -> TractResult<Self> {
+        Ok(BiasedSoftmaxRows {
+            max: Func::ReduceMax.reduce_f32()?,
+            exp_sum: Func::Softmax2.map_reduce_f32()?,
+            scale: Func::MulByScalar.ew_f32_param()?,
+        })
+    }
+
+    /// `scores` ← softmax(`scores` + `bias`) over each row of `row` values (both slices hold
+    /// whole rows, one bias row per score row).
+    pub fn run(&self, scores: &mut [f32], bias: &[f32], row: usize) -> TractResult<()> {
+        if row == 0 {
+            return Ok(());
+        }
+        if scores.len() != bias.len() || scores.len() % row != 0 {
+            bail!(
+                "softmax of {} scores with {} bias values in rows of {row}",
+                scores.len(),
+                bias.len()
+            );
+        }
+        for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
+            scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
+            let m = self.max.run(scores)?;
+            let sum = self.exp_sum.run_with_params(scores, m)?;
+            self.scale.run_with_params(scores, sum.recip())?;
+        }
+        Ok(())
     }
 }
 

@@ -3,10 +3,12 @@
 //! [`OnnxModel::shared`] loads a file once per process, folding exporter-made `If` nodes on
 //! the way ([`fold_if`]) and rewriting what tract runs slowly after its decluttering: faster
 //! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
-//! the attention bias added inside the softmax ([`bias_softmax`]). Each pass is checked
+//! the attention bias added inside the softmax ([`bias_softmax`]) and that softmax run with
+//! the products around it, one head at a time ([`attention`]). Each pass is checked
 //! against tract's own graph in its unit tests. [`run_items`] feeds variable-length items at
 //! their real length, batched by similar length and run in parallel with rayon.
 
+pub mod attention;
 pub mod bench;
 pub mod bias_softmax;
 pub mod fold_if;

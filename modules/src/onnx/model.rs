@@ -5,8 +5,10 @@
 //! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
 //! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND` and
 //! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator and
-//! [`fuse_bias_softmaxes`] adds the attention bias inside the softmax.
+//! [`fuse_bias_softmaxes`] adds the attention bias inside the softmax, which
+//! [`fuse_bias_attentions`] then runs with the products around it, one head at a time.
 
+use super::attention::fuse_bias_attentions;
 use super::bias_softmax::fuse_bias_softmaxes;
 use super::fold_if::{FoldedIf, fold_static_ifs};
 use super::pointwise_mlp::fuse_pointwise_mlps;
@@ -57,6 +59,7 @@ pub struct OnnxModel {
     fast_scatters: usize,
     pointwise_mlps: usize,
     bias_softmaxes: usize,
+    bias_attentions: usize,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -70,6 +73,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("fast_scatters", &self.fast_scatters)
             .field("pointwise_mlps", &self.pointwise_mlps)
             .field("bias_softmaxes", &self.bias_softmaxes)
+            .field("bias_attentions", &self.bias_attentions)
             .finish()
     }
 }
@@ -114,6 +118,7 @@ impl OnnxModel {
         let fast_scatters = use_fast_scatters(&mut typed).map_err(cannot)?;
         let pointwise_mlps = fuse_pointwise_mlps(&mut typed).map_err(cannot)?;
         let bias_softmaxes = fuse_bias_softmaxes(&mut typed).map_err(cannot)?;
+        let bias_attentions = fuse_bias_attentions(&mut typed).map_err(cannot)?;
         let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
@@ -126,6 +131,7 @@ impl OnnxModel {
             fast_scatters,
             pointwise_mlps,
             bias_softmaxes,
+            bias_attentions,
             plan,
         })
     }
@@ -165,6 +171,12 @@ impl OnnxModel {
     /// [`BiasSoftmax`](super::bias_softmax::BiasSoftmax).
     pub fn bias_softmaxes(&self) -> usize {
         self.bias_softmaxes
+    }
+
+    /// How many of those softmaxes run inside one
+    /// [`BiasAttention`](super::attention::BiasAttention) with the products around them.
+    pub fn bias_attentions(&self) -> usize {
+        self.bias_attentions
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.

@@ -101,7 +101,11 @@ impl EvalOp for PointwiseMlp {
             );
         }
         let x = input.try_as_plain_ram()?.as_slice::<f32>()?;
-        let mut out = vec![0f32; n * last.outputs * l];
+        // A tract tensor, not a `Vec`: tract's kernels take aligned buffers, and some of them
+        // (reductions) sum in an order that depends on where an unaligned buffer starts.
+        let mut output = Tensor::zero::<f32>(&[n, last.outputs, l])?;
+        let mut plain_out = output.try_as_plain_ram_mut()?;
+        let out = plain_out.as_slice_mut::<f32>()?;
         let erf = Func::Erf.ew_f32()?;
         let widest = self.layers.iter().map(|k| k.outputs).max().unwrap_or(0);
         let mut buffers = [vec![0f32; widest * TILE], vec![0f32; widest * TILE]];
@@ -114,8 +118,8 @@ impl EvalOp for PointwiseMlp {
                 self.tile(x, out, l, start, width, &mut buffers, &*erf)?;
             }
         }
-        let out = tract_ndarray::Array3::from_shape_vec((n, last.outputs, l), out)?;
-        Ok(tvec!(out.into_tvalue()))
+        drop(plain_out);
+        Ok(tvec!(output.into_tvalue()))
     }
 }
 

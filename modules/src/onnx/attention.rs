@@ -1,0 +1,503 @@
+//! Attention with an additive bias, `softmax(Q Kᵀ + bias) V`, as one operator per head.
+//!
+//! Why: in every ParT particle block tract runs the scores `Q Kᵀ`, the softmax with the
+//! pair bias ([`BiasSoftmax`](super::bias_softmax::BiasSoftmax)) and the product with `V` as
+//! three operators, each streaming the `[N, heads, P, P]` score tensor (4 MB per event at
+//! P = 256) through memory, and it packs that tensor again for the second product. With a
+//! head dimension of 16 both products are thin, so this traffic, not the arithmetic, set
+//! their speed (under half of tract's rate on the block's other matrix products). Here one
+//! head's `P × P` scores are made, biased, normalised and multiplied by `V` while they stay
+//! in cache (`matrixmultiply`, which reads `Q`, `K` and `V` through their strides where
+//! they are, and tract's softmax kernels).
+//!
+//! The pass reads the pattern from tract's decluttered graph by the roles of the einsums'
+//! axes, not by their letters: an `EinSum` whose output is `[batch, head, query, key]`
+//! (contracting one depth axis of `Q` and `K`; other axes of size 1), read only by a
+//! `BiasSoftmax`, read only by an `EinSum` contracting the keys with `V`. Parity with tract's
+//! own evaluation is a unit test here; parity of whole models with onnxruntime is the ParT
+//! and SophonAK4 parity tests.
+
+use super::bias_softmax::{BiasSoftmax, BiasedSoftmaxRows};
+use super::rewrite::rewrite_all;
+use tract_onnx::prelude::*;
+use tract_onnx::tract_core::axes::Axis;
+use tract_onnx::tract_core::internal::*;
+use tract_onnx::tract_core::ops::einsum::EinSum;
+
+/// Which axis of a tensor holds each of the four roles of attention.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Roles {
+    /// The batch (event or jet) axis.
+    pub batch: usize,
+    /// The head axis.
+    pub head: usize,
+    /// The sequence axis: queries for `Q` and the output, keys for `K` and `V`.
+    pub position: usize,
+    /// The feature axis within a head.
+    pub depth: usize,
+}
+
+/// `softmax(Q Kᵀ + bias) V` per batch item and head. Inputs: `Q`, `K`, `bias`, `V`; `bias`
+/// is `[batch, head, query, key]`, the others hold their roles where [`Roles`] says, with
+/// any further axes of size 1. The output is rank 4, its axes where `out` says.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct BiasAttention {
+    /// The roles of `Q`'s axes.
+    pub q: Roles,
+    /// The roles of `K`'s axes.
+    pub k: Roles,
+    /// The roles of `V`'s axes.
+    pub v: Roles,
+    /// The roles of the output's axes.
+    pub out: Roles,
+}
+
+impl Roles {
+    /// The sizes of `shape`'s batch, head, position and depth axes, `None` if it lacks one.
+    fn dims(&self, shape: &[usize]) -> Option<[usize; 4]> {
+        let size = |axis: usize| shape.get(axis).copied();
+        Some([
+            size(self.batch)?,
+            size(self.head)?,
+            size(self.position)?,
+            size(self.depth)?,
+        ])
+    }
+}
+
+impl Op for BiasAttention {
+    fn name(&self) -> StaticName {
+        "BiasAttention".into()
+    }
+
+    op_as_typed_op!();
+}
+
+/// A tensor's row-major strides, in elements.
+fn strides(shape: &[usize]) -> TVec<usize> {
+    let mut strides: TVec<usize> = tvec![1; shape.len()];
+    for d in (0..shape.len().saturating_sub(1)).rev() {
+        strides[d] = strides[d + 1] * shape[d + 1];
+    }
+    strides
+}
+
+impl EvalOp for BiasAttention {
+    op_out_of_plan!();
+
+    fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
+        let (q, k, bias, v) = args_4!(inputs);
+        let (qs, ks, vs) = (q.shape(), k.shape(), v.shape());
+        let (Some(q_dims), Some(k_dims), Some(v_dims)) =
+            (self.q.dims(qs), self.k.dims(ks), self.v.dims(vs))
+        else {
+            bail!("BiasAttention: Q {qs:?}, K {ks:?} or V {vs:?} lacks an axis of {self:?}");
+        };
+        let [batch, heads, queries, depth] = q_dims;
+        let [_, _, keys, _] = k_dims;
+        let v_depth = v_dims[3];
+        let consistent = k_dims == [batch, heads, keys, depth]
+            && v_dims == [batch, heads, keys, v_depth]
+            && bias.shape() == [batch, heads, queries, keys];
+        if !consistent {
+            bail!(
+                "BiasAttention: Q {qs:?}, K {ks:?}, bias {:?}, V {vs:?} do not fit {self:?}",
+                bias.shape()
+            );
+        }
+        let mut out_shape = [0usize; 4];
+        out_shape[self.out.batch] = batch;
+        out_shape[self.out.head] = heads;
+        out_shape[self.out.position] = queries;
+        out_shape[self.out.depth] = v_depth;
+        // Tract tensors, not `Vec`s: tract's kernels take aligned buffers, and its reductions
+        // sum in an order that depends on where a buffer starts (so on malloc, run to run).
+        let mut output = Tensor::zero::<f32>(&out_shape)?;
+        let mut plain_out = output.try_as_plain_ram_mut()?;
+        let out = plain_out.as_slice_mut::<f32>()?;
+        let (q_st, k_st, v_st, o_st) = (strides(qs), strides(ks), strides(vs), strides(&out_shape));
+        let (qp, kp, vp) = (
+            q.try_as_plain_ram()?,
+            k.try_as_plain_ram()?,
+            v.try_as_plain_ram()?,
+        );
+        let (qd, kd, vd) = (
+            qp.as_slice::<f32>()?,
+            kp.as_slice::<f32>()?,
+            vp.as_slice::<f32>()?,
+        );
+        let bias = bias.try_as_plain_ram()?;
+        let bias = bias.as_slice::<f32>()?;
+        let softmax = BiasedSoftmaxRows::new()?;
+        let mut score_tensor = Tensor::zero::<f32>(&[queries, keys])?;
+        let mut plain_scores = score_tensor.try_as_plain_ram_mut()?;
+        let scores = plain_scores.as_slice_mut::<f32>()?;
+        if scores.is_empty() || depth == 0 || v_depth == 0 {
+            drop(plain_out);
+            return Ok(tvec!(output.into_tvalue()));
+        }
+        for b in 0..batch {
+            for h in 0..heads {
+                let at = |st: &[usize], r: &Roles| b * st[r.batch] + h * st[r.head];
+                let (q_at, k_at, v_at, o_at) = (
+                    at(&q_st, &self.q),
+                    at(&k_st, &self.k),
+                    at(&v_st, &self.v),
+                    at(&o_st, &self.out),
+                );
+                // SAFETY: every element either product reads or writes is at an index below
+                // its tensor's dimensions on every axis (the shapes are checked above), so
+                // inside its slice; `scores` and `out` are buffers of their own.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        queries,
+                        depth,
+                        keys,
+                        1.0,
+                        qd.as_ptr().add(q_at),
+                        q_st[self.q.position] as isize,
+                        q_st[self.q.depth] as isize,
+                        kd.as_ptr().add(k_at),
+                        k_st[self.k.depth] as isize,
+                        k_st[self.k.position] as isize,
+                        0.0,
+                        scores.as_mut_ptr(),
+                        keys as isize,
+                        1,
+                    );
+                }
+                let head_bias = &bias[(b * heads + h) * queries * keys..][..queries * keys];
+                softmax.run(scores, head_bias, keys)?;
+                // SAFETY: as above.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        queries,
+                        keys,
+                        v_depth,
+                        1.0,
+                        scores.as_ptr(),
+                        keys as isize,
+                        1,
+                        vd.as_ptr().add(v_at),
+                        v_st[self.v.position] as isize,
+                        v_st[self.v.depth] as isize,
+                        0.0,
+                        out.as_mut_ptr().add(o_at),
+                        o_st[self.out.position] as isize,
+                        o_st[self.out.depth] as isize,
+                    );
+                }
+            }
+        }
+        drop(plain_out);
+        Ok(tvec!(output.into_tvalue()))
+    }
+}
+
+impl TypedOp for BiasAttention {
+    as_op!();
+
+    fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
+        let (q, v) = (&inputs[0].shape, &inputs[3].shape);
+        let mut shape: TVec<TDim> = tvec![0.to_dim(); 4];
+        shape[self.out.batch] = q[self.q.batch].clone();
+        shape[self.out.head] = q[self.q.head].clone();
+        shape[self.out.position] = q[self.q.position].clone();
+        shape[self.out.depth] = v[self.v.depth].clone();
+        Ok(tvec!(f32::fact(shape)))
+    }
+}
+
+/// Replaces every `Q Kᵀ` einsum → [`BiasSoftmax`] → `· V` einsum chain of `model` (each
+/// read only by the next) by one [`BiasAttention`]; returns how many it replaced.
+pub fn fuse_bias_attentions(model: &mut TypedModel) -> TractResult<usize> {
+    rewrite_all(model, attention_from, |model, scores, found| {
+        let softmax = model.node(scores).outputs[0].successors[0].node;
+        let product = model.node(softmax).outputs[0].successors[0].node;
+        let (scores, softmax, product) =
+            (model.node(scores), model.node(softmax), model.node(product));
+        let mut patch = TypedModelPatch::new("fuse_bias_attention");
+        let inputs = [
+            scores.inputs[0],
+            scores.inputs[1],
+            softmax.inputs[1],
+            product.inputs[1],
+        ];
+        let taps = patch.taps(model, &inputs)?;
+        let name = format!("{}.bias_attention", softmax.name);
+        let out = patch.wire_node(name, found, &taps)?;
+        patch.shunt_outside(model, product.id.into(), out[0])?;
+        Ok(patch)
+    })
+}
+
+/// Where an axis of a two-input, one-output einsum appears: its position in each input and
+/// the output, `None` where absent; `None` overall if it appears twice in one of them.
+fn slots(axis: &Axis) -> Option<[Option<usize>; 3]> {
+    let once = |positions: &[usize]| match positions {
+        [] => Some(None),
+        [p] => Some(Some(*p)),
+        _ => None,
+    };
+    Some([
+        once(axis.inputs.first()?)?,
+        once(axis.inputs.get(1)?)?,
+        once(axis.outputs.first()?)?,
+    ])
+}
+
+/// The einsum at `id` as a two-input, one-output f32 product: the slots of its axes.
+fn einsum_slots(model: &TypedModel, id: usize) -> TractResult<Option<Vec<[Option<usize>; 3]>>> {
+    let node = model.node(id);
+    let Some(op) = node.op_as::<EinSum>() else {
+        return Ok(None);
+    };
+    let plain = op.q_params.is_none()
+        && op.operating_dt == f32::datum_type()
+        && node.inputs.len() == 2
+        && op.axes.output_count() == 1
+        && node.outputs[0].successors.len() == 1;
+    if !plain {
+        return Ok(None);
+    }
+    Ok(op.axes.iter_all_axes().map(slots).collect())
+}
+
+/// Whether every axis not given a role has size 1 wherever it appears, in the inputs only.
+fn others_are_units(
+    model: &TypedModel,
+    id: usize,
+    slots: &[[Option<usize>; 3]],
+    roles: &[[Option<usize>; 3]],
+) -> TractResult<bool> {
+    let node = model.node(id);
+    for s in slots.iter().filter(|s| !roles.contains(s)) {
+        if s[2].is_some() {
+            return Ok(false);
+        }
+        for (input, position) in node.inputs.iter().zip(s) {
+            if let Some(p) = position {
+                if model.outlet_fact(*input)?.shape[*p] != 1.to_dim() {
+                    return Ok(false);
+                }
+            }
+        }
+    }
+    Ok(true)
+}
+
+/// If node `id` starts an attention chain [`fuse_bias_attentions`] can fuse, the operator.
+fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<BiasAttention>> {
+    // Scores: out = [batch, head, query, key]; batch and head in Q and K, the query in Q
+    // alone, the key in K alone, one depth contracted.
+    let Some(axes) = einsum_slots(model, id)? else {
+        return Ok(None);
+    };
+    let at_output = |p: usize| axes.iter().find(|s| s[2] == Some(p)).copied();
+    let (Some(batch), Some(head), Some(query), Some(key)) =
+        (at_output(0), at_output(1), at_output(2), at_output(3))
+    else {
+        return Ok(None);
+    };
+    let depths: Vec<_> = axes
+        .iter()
+        .filter(|s| s[0].is_some() && s[1].is_some() && s[2].is_none())
+        .copied()
+        .collect();
+    let [depth] = depths[..] else {
+        return Ok(None);
+    };
+    let in_both = |s: [Option<usize>; 3]| s[0].is_some() && s[1].is_some();
+    let shaped = model.outlet_fact(id.into())?.rank() == 4
+        && in_both(batch)
+        && in_both(head)
+        && query[1].is_none()
+        && key[0].is_none()
+        && others_are_units(model, id, &axes, &[batch, head, query, key, depth])?;
+    if !shaped {
+        return Ok(None);
+    }
+    let (Some(qb), Some(qh), Some(qq), Some(qd)) = (batch[0], head[0], query[0], depth[0]) else {
+        return Ok(None);
+    };
+    let (Some(kb), Some(kh), Some(kk), Some(kd)) = (batch[1], head[1], key[1], depth[1]) else {
+        return Ok(None);
+    };
+    // The softmax: the scores plus a bias of their shape, read only by the second product.
+    let softmax = model.node(id).outputs[0].successors[0];
+    let softmax = model.node(softmax.node);
+    if !softmax.op_is::<BiasSoftmax>()
+        || softmax.inputs[0] != id.into()
+        || softmax.outputs[0].successors.len() != 1
+    {
+        return Ok(None);
+    }
+    // The product with V: the probabilities' batch, head and query go to the output, their
+    // key is contracted with V's position, V's depth goes to the output.
+    let product = softmax.outputs[0].successors[0].node;
+    let Some(axes) = einsum_slots(model, product)? else {
+        return Ok(None);
+    };
+    if model.node(product).inputs[0] != softmax.id.into() {
+        return Ok(None);
+    }
+    let at_probabilities = |p: usize| axes.iter().find(|s| s[0] == Some(p)).copied();
+    let (Some(batch), Some(head), Some(query), Some(key)) = (
+        at_probabilities(0),
+        at_probabilities(1),
+        at_probabilities(2),
+        at_probabilities(3),
+    ) else {
+        return Ok(None);
+    };
+    let v_depths: Vec<_> = axes
+        .iter()
+        .filter(|s| s[0].is_none() && s[1].is_some() && s[2].is_some())
+        .copied()
+        .collect();
+    let [v_depth] = v_depths[..] else {
+        return Ok(None);
+    };
+    let shaped = model.outlet_fact(product.into())?.rank() == 4
+        && query[1].is_none()
+        && key[2].is_none()
+        && others_are_units(model, product, &axes, &[batch, head, query, key, v_depth])?;
+    let roles = |b: [Option<usize>; 3], h: [Option<usize>; 3], p: [Option<usize>; 3], d, slot| {
+        Some(Roles {
+            batch: b[slot]?,
+            head: h[slot]?,
+            position: p[slot]?,
+            depth: d,
+        })
+    };
+    let (Some(vd), Some(od)) = (v_depth[1], v_depth[2]) else {
+        return Ok(None);
+    };
+    let (Some(v), Some(out)) = (
+        roles(batch, head, key, vd, 1),
+        roles(batch, head, query, od, 2),
+    ) else {
+        return Ok(None);
+    };
+    if !shaped {
+        return Ok(None);
+    }
+    Ok(Some(BiasAttention {
+        q: Roles {
+            batch: qb,
+            head: qh,
+            position: qq,
+            depth: qd,
+        },
+        k: Roles {
+            batch: kb,
+            head: kh,
+            position: kk,
+            depth: kd,
+        },
+        v,
+        out,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::onnx::bias_softmax::fuse_bias_softmaxes;
+    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+
+    const PLAIN: Roles = Roles {
+        batch: 0,
+        head: 1,
+        position: 2,
+        depth: 3,
+    };
+
+    /// `BiasAttention` with every tensor in `[batch, head, position, depth]` order, alone as
+    /// a model over the four inputs.
+    fn run_alone(inputs: [(&[usize], &[f32]); 4]) -> TractResult<(Vec<usize>, Vec<f32>)> {
+        let op = BiasAttention {
+            q: PLAIN,
+            k: PLAIN,
+            v: PLAIN,
+            out: PLAIN,
+        };
+        let mut model = TypedModel::default();
+        let mut sources = tvec![];
+        for (name, (shape, _)) in ["q", "k", "bias", "v"].iter().zip(&inputs) {
+            sources.push(model.add_source(*name, f32::fact(*shape))?);
+        }
+        let out = model.wire_node("attention", op, &sources)?;
+        model.select_output_outlets(&out)?;
+        let values = inputs
+            .iter()
+            .map(|(shape, v)| Ok(Tensor::from_shape(shape, v)?.into_tvalue()))
+            .collect::<TractResult<TVec<_>>>()?;
+        let out = model.into_runnable()?.run(values)?;
+        let view = out[0].to_plain_array_view::<f32>()?;
+        Ok((view.shape().to_vec(), view.iter().copied().collect()))
+    }
+
+    #[test]
+    fn one_head_is_softmax_of_biased_scores_times_v() {
+        // Q [1, 1, 2 queries, 2], K [1, 1, 3 keys, 2], V [1, 1, 3 keys, 1] → [1, 1, 2, 1].
+        let (q, k, v) = (values(4, 1), values(6, 2), values(3, 3));
+        let bias = [0.0f32, -1.0, 0.5, 1.0, 0.0, f32::NEG_INFINITY];
+        let (shape, got) = run_alone([
+            (&[1, 1, 2, 2], &q),
+            (&[1, 1, 3, 2], &k),
+            (&[1, 1, 2, 3], &bias),
+            (&[1, 1, 3, 1], &v),
+        ])
+        .unwrap();
+        assert_eq!(shape, [1, 1, 2, 1]);
+        for i in 0..2 {
+            let z: Vec<f64> = (0..3)
+                .map(|j| {
+                    let dot = q[2 * i] * k[2 * j] + q[2 * i + 1] * k[2 * j + 1];
+                    (dot + bias[3 * i + j]) as f64
+                })
+                .collect();
+            let sum: f64 = z.iter().map(|x| x.exp()).sum();
+            let want: f64 = (0..3).map(|j| z[j].exp() / sum * v[j] as f64).sum();
+            let diff = (got[i] as f64 - want).abs();
+            assert!(diff < 1e-6, "query {i}: {got:?} vs {want}");
+        }
+    }
+
+    #[test]
+    fn mismatched_shapes_are_an_error_not_a_read_out_of_bounds() {
+        // V has 4 keys where K has 3 (the model's facts are the inputs' shapes, so the
+        // operator itself must refuse them).
+        let err = run_alone([
+            (&[1, 1, 2, 2], &[0.0; 4]),
+            (&[1, 1, 3, 2], &[0.0; 6]),
+            (&[1, 1, 2, 3], &[0.0; 6]),
+            (&[1, 1, 4, 1], &[0.0; 4]),
+        ])
+        .unwrap_err();
+        assert!(format!("{err:?}").contains("do not fit"), "{err:?}");
+    }
+
+    #[test]
+    fn the_tiny_parts_particle_attentions_fuse_and_match_tract() {
+        let mut plain = tiny_part();
+        fuse_bias_softmaxes(&mut plain).unwrap();
+        let mut fused = plain.clone();
+        // The two particle blocks; the class block's softmax stays with tract.
+        assert_eq!(fuse_bias_attentions(&mut fused).unwrap(), 2);
+        assert!(!fused.nodes().iter().any(|n| n.op_is::<BiasSoftmax>()));
+        for (n, p) in [(3, 29), (1, 1)] {
+            let inputs = tiny_part_inputs(n, p);
+            let worst = max_difference(&run(plain.clone(), &inputs), &run(fused.clone(), &inputs));
+            assert!(worst < 1e-5, "{n} x {p}: worst difference {worst}");
+        }
+        // Bit for bit the same on every run: the output is an aligned tract tensor (an
+        // unaligned `Vec` made later reductions depend on where it happened to start).
+        let inputs = tiny_part_inputs(3, 29);
+        let first = run(fused.clone(), &inputs);
+        for _ in 0..8 {
+            assert_eq!(run(fused.clone(), &inputs), first, "runs differ");
+        }
+    }
+}
