@@ -4,7 +4,8 @@
 //! the way ([`fold_if`]) and rewriting what tract runs slowly after its decluttering: faster
 //! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
 //! the attention bias added inside the softmax ([`bias_softmax`]) and that softmax run with
-//! the products around it, one head at a time ([`attention`]). Each pass is checked
+//! the products around it, one head at a time ([`attention`]), layer norms with vector sums
+//! ([`layer_norm`]). Each pass is checked
 //! against tract's own graph in its unit tests. [`run_items`] feeds variable-length items at
 //! their real length, batched by similar length and run in parallel with rayon.
 
@@ -12,6 +13,7 @@ pub mod attention;
 pub mod bench;
 pub mod bias_softmax;
 pub mod fold_if;
+pub mod layer_norm;
 pub mod model;
 pub mod pointwise_mlp;
 mod rewrite;

@@ -6,11 +6,13 @@
 //! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND` and
 //! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator and
 //! [`fuse_bias_softmaxes`] adds the attention bias inside the softmax, which
-//! [`fuse_bias_attentions`] then runs with the products around it, one head at a time.
+//! [`fuse_bias_attentions`] then runs with the products around it, one head at a time;
+//! [`use_last_axis_layer_norms`] swaps in layer norms that sum in vector lanes.
 
 use super::attention::fuse_bias_attentions;
 use super::bias_softmax::fuse_bias_softmaxes;
 use super::fold_if::{FoldedIf, fold_static_ifs};
+use super::layer_norm::use_last_axis_layer_norms;
 use super::pointwise_mlp::fuse_pointwise_mlps;
 use super::scatter::use_fast_scatters;
 use std::collections::HashMap;
@@ -60,6 +62,7 @@ pub struct OnnxModel {
     pointwise_mlps: usize,
     bias_softmaxes: usize,
     bias_attentions: usize,
+    layer_norms: usize,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -74,6 +77,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("pointwise_mlps", &self.pointwise_mlps)
             .field("bias_softmaxes", &self.bias_softmaxes)
             .field("bias_attentions", &self.bias_attentions)
+            .field("layer_norms", &self.layer_norms)
             .finish()
     }
 }
@@ -119,6 +123,7 @@ impl OnnxModel {
         let pointwise_mlps = fuse_pointwise_mlps(&mut typed).map_err(cannot)?;
         let bias_softmaxes = fuse_bias_softmaxes(&mut typed).map_err(cannot)?;
         let bias_attentions = fuse_bias_attentions(&mut typed).map_err(cannot)?;
+        let layer_norms = use_last_axis_layer_norms(&mut typed).map_err(cannot)?;
         let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
@@ -132,6 +137,7 @@ impl OnnxModel {
             pointwise_mlps,
             bias_softmaxes,
             bias_attentions,
+            layer_norms,
             plan,
         })
     }
@@ -177,6 +183,12 @@ impl OnnxModel {
     /// [`BiasAttention`](super::attention::BiasAttention) with the products around them.
     pub fn bias_attentions(&self) -> usize {
         self.bias_attentions
+    }
+
+    /// How many layer norms run as
+    /// [`LastAxisLayerNorm`](super::layer_norm::LastAxisLayerNorm).
+    pub fn layer_norms(&self) -> usize {
+        self.layer_norms
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.
