@@ -22,7 +22,9 @@ use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::axes::Axis;
 use tract_onnx::tract_core::internal::*;
+use tract_onnx::tract_core::ops::binary::TypedBinOp;
 use tract_onnx::tract_core::ops::einsum::EinSum;
+use tract_onnx::tract_core::ops::math::Mul;
 
 /// Which axis of a tensor holds each of the four roles of attention.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -37,11 +39,13 @@ pub struct Roles {
     pub depth: usize,
 }
 
-/// `softmax(Q Kᵀ + bias) V` per batch item and head. Inputs: `Q`, `K`, `bias`, `V`; `bias`
-/// is `[batch, head, query, key]`, the others hold their roles where [`Roles`] says, with
-/// any further axes of size 1. The output is rank 4, its axes where `out` says.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+/// `softmax(scale · Q Kᵀ + bias) V` per batch item and head. Inputs: `Q`, `K`, `bias`, `V`;
+/// `bias` is `[batch, head, query, key]`, the others hold their roles where [`Roles`] says,
+/// with any further axes of size 1. The output is rank 4, its axes where `out` says.
+#[derive(Debug, Clone)]
 pub struct BiasAttention {
+    /// Multiplies the scores (the pass folds constant scalings of `Q` and `K` into it).
+    pub scale: f32,
     /// The roles of `Q`'s axes.
     pub q: Roles,
     /// The roles of `K`'s axes.
@@ -51,6 +55,16 @@ pub struct BiasAttention {
     /// The roles of the output's axes.
     pub out: Roles,
 }
+
+/// Equal when bit for bit equal (tract compares operators to merge identical nodes).
+impl PartialEq for BiasAttention {
+    fn eq(&self, other: &Self) -> bool {
+        self.scale.to_bits() == other.scale.to_bits()
+            && (self.q, self.k, self.v, self.out) == (other.q, other.k, other.v, other.out)
+    }
+}
+
+impl Eq for BiasAttention {}
 
 impl Roles {
     /// The sizes of `shape`'s batch, head, position and depth axes, `None` if it lacks one.
@@ -153,7 +167,7 @@ impl EvalOp for BiasAttention {
                         queries,
                         depth,
                         keys,
-                        1.0,
+                        self.scale,
                         qd.as_ptr().add(q_at),
                         q_st[self.q.position] as isize,
                         q_st[self.q.depth] as isize,
@@ -211,24 +225,42 @@ impl TypedOp for BiasAttention {
 /// Replaces every `Q Kᵀ` einsum → [`BiasSoftmax`] → `· V` einsum chain of `model` (each
 /// read only by the next) by one [`BiasAttention`]; returns how many it replaced.
 pub fn fuse_bias_attentions(model: &mut TypedModel) -> TractResult<usize> {
-    rewrite_all(model, attention_from, |model, scores, found| {
+    rewrite_all(model, attention_from, |model, scores, (op, inputs)| {
         let softmax = model.node(scores).outputs[0].successors[0].node;
         let product = model.node(softmax).outputs[0].successors[0].node;
-        let (scores, softmax, product) =
-            (model.node(scores), model.node(softmax), model.node(product));
         let mut patch = TypedModelPatch::new("fuse_bias_attention");
-        let inputs = [
-            scores.inputs[0],
-            scores.inputs[1],
-            softmax.inputs[1],
-            product.inputs[1],
-        ];
         let taps = patch.taps(model, &inputs)?;
-        let name = format!("{}.bias_attention", softmax.name);
-        let out = patch.wire_node(name, found, &taps)?;
-        patch.shunt_outside(model, product.id.into(), out[0])?;
+        let name = format!("{}.bias_attention", model.node(softmax).name);
+        let out = patch.wire_node(name, op, &taps)?;
+        patch.shunt_outside(model, product.into(), out[0])?;
         Ok(patch)
     })
+}
+
+/// `wire` as `x · c`, `c` a constant f32 scalar (ParT scales `Q` and `K` by `D^(-1/4)` each),
+/// read only by its one successor: `x` and `c`. Otherwise `wire` itself and 1.
+fn unscaled(model: &TypedModel, wire: OutletId) -> TractResult<(OutletId, f32)> {
+    let node = model.node(wire.node);
+    let is_mul = node
+        .op_as::<TypedBinOp>()
+        .is_some_and(|op| op.0.is::<Mul>());
+    if !is_mul || node.inputs.len() != 2 || node.outputs[0].successors.len() != 1 {
+        return Ok((wire, 1.0));
+    }
+    let shape = &model.outlet_fact(wire)?.shape;
+    for (x, c) in [(0, 1), (1, 0)] {
+        let (x, c) = (node.inputs[x], model.outlet_fact(node.inputs[c])?);
+        let scalar = c
+            .konst
+            .as_ref()
+            .filter(|k| k.len() == 1 && k.datum_type() == f32::datum_type());
+        if let Some(k) = scalar {
+            if model.outlet_fact(x)?.shape == *shape {
+                return Ok((x, k.cast_to_scalar::<f32>()?));
+            }
+        }
+    }
+    Ok((wire, 1.0))
 }
 
 /// Where an axis of a two-input, one-output einsum appears: its position in each input and
@@ -286,8 +318,12 @@ fn others_are_units(
     Ok(true)
 }
 
-/// If node `id` starts an attention chain [`fuse_bias_attentions`] can fuse, the operator.
-fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<BiasAttention>> {
+/// An attention chain found: the operator and its inputs (`Q` and `K` before their constant
+/// scaling, `bias`, `V`).
+type Found = (BiasAttention, [OutletId; 4]);
+
+/// If node `id` starts an attention chain [`fuse_bias_attentions`] can fuse, what it found.
+fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
     // Scores: out = [batch, head, query, key]; batch and head in Q and K, the query in Q
     // alone, the key in K alone, one depth contracted.
     let Some(axes) = einsum_slots(model, id)? else {
@@ -382,7 +418,11 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<BiasAtten
     if !shaped {
         return Ok(None);
     }
-    Ok(Some(BiasAttention {
+    let scores = model.node(id);
+    let (q_input, q_scale) = unscaled(model, scores.inputs[0])?;
+    let (k_input, k_scale) = unscaled(model, scores.inputs[1])?;
+    let op = BiasAttention {
+        scale: q_scale * k_scale,
         q: Roles {
             batch: qb,
             head: qh,
@@ -397,7 +437,14 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<BiasAtten
         },
         v,
         out,
-    }))
+    };
+    let inputs = [
+        q_input,
+        k_input,
+        softmax.inputs[1],
+        model.node(product).inputs[1],
+    ];
+    Ok(Some((op, inputs)))
 }
 
 #[cfg(test)]
@@ -415,8 +462,12 @@ mod tests {
 
     /// `BiasAttention` with every tensor in `[batch, head, position, depth]` order, alone as
     /// a model over the four inputs.
-    fn run_alone(inputs: [(&[usize], &[f32]); 4]) -> TractResult<(Vec<usize>, Vec<f32>)> {
+    fn run_alone(
+        scale: f32,
+        inputs: [(&[usize], &[f32]); 4],
+    ) -> TractResult<(Vec<usize>, Vec<f32>)> {
         let op = BiasAttention {
+            scale,
             q: PLAIN,
             k: PLAIN,
             v: PLAIN,
@@ -439,23 +490,27 @@ mod tests {
     }
 
     #[test]
-    fn one_head_is_softmax_of_biased_scores_times_v() {
-        // Q [1, 1, 2 queries, 2], K [1, 1, 3 keys, 2], V [1, 1, 3 keys, 1] → [1, 1, 2, 1].
+    fn one_head_is_softmax_of_scaled_biased_scores_times_v() {
+        // Q [1, 1, 2 queries, 2], K [1, 1, 3 keys, 2], V [1, 1, 3 keys, 1] → [1, 1, 2, 1], the
+        // scores scaled by 0.5.
         let (q, k, v) = (values(4, 1), values(6, 2), values(3, 3));
         let bias = [0.0f32, -1.0, 0.5, 1.0, 0.0, f32::NEG_INFINITY];
-        let (shape, got) = run_alone([
-            (&[1, 1, 2, 2], &q),
-            (&[1, 1, 3, 2], &k),
-            (&[1, 1, 2, 3], &bias),
-            (&[1, 1, 3, 1], &v),
-        ])
+        let (shape, got) = run_alone(
+            0.5,
+            [
+                (&[1, 1, 2, 2], &q),
+                (&[1, 1, 3, 2], &k),
+                (&[1, 1, 2, 3], &bias),
+                (&[1, 1, 3, 1], &v),
+            ],
+        )
         .unwrap();
         assert_eq!(shape, [1, 1, 2, 1]);
         for i in 0..2 {
             let z: Vec<f64> = (0..3)
                 .map(|j| {
                     let dot = q[2 * i] * k[2 * j] + q[2 * i + 1] * k[2 * j + 1];
-                    (dot + bias[3 * i + j]) as f64
+                    (0.5 * dot + bias[3 * i + j]) as f64
                 })
                 .collect();
             let sum: f64 = z.iter().map(|x| x.exp()).sum();
@@ -469,12 +524,15 @@ mod tests {
     fn mismatched_shapes_are_an_error_not_a_read_out_of_bounds() {
         // V has 4 keys where K has 3 (the model's facts are the inputs' shapes, so the
         // operator itself must refuse them).
-        let err = run_alone([
-            (&[1, 1, 2, 2], &[0.0; 4]),
-            (&[1, 1, 3, 2], &[0.0; 6]),
-            (&[1, 1, 2, 3], &[0.0; 6]),
-            (&[1, 1, 4, 1], &[0.0; 4]),
-        ])
+        let err = run_alone(
+            1.0,
+            [
+                (&[1, 1, 2, 2], &[0.0; 4]),
+                (&[1, 1, 3, 2], &[0.0; 6]),
+                (&[1, 1, 2, 3], &[0.0; 6]),
+                (&[1, 1, 4, 1], &[0.0; 4]),
+            ],
+        )
         .unwrap_err();
         assert!(format!("{err:?}").contains("do not fit"), "{err:?}");
     }
@@ -487,6 +545,15 @@ mod tests {
         // The two particle blocks; the class block's softmax stays with tract.
         assert_eq!(fuse_bias_attentions(&mut fused).unwrap(), 2);
         assert!(!fused.nodes().iter().any(|n| n.op_is::<BiasSoftmax>()));
+        let scales: Vec<f32> = fused
+            .nodes()
+            .iter()
+            .filter_map(|n| n.op_as::<BiasAttention>().map(|op| op.scale))
+            .collect();
+        // Q and K were each scaled by 8^(-1/4) (head dimension 8): folded into the scores.
+        for scale in scales {
+            assert!((scale - 8f32.powf(-0.5)).abs() < 1e-6, "scale {scale}");
+        }
         for (n, p) in [(3, 29), (1, 1)] {
             let inputs = tiny_part_inputs(n, p);
             let worst = max_difference(&run(plain.clone(), &inputs), &run(fused.clone(), &inputs));
