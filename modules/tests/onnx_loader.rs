@@ -191,16 +191,18 @@ fn sophonak4_loads_as_it_is_on_disk() {
     assert_eq!(model.folded_ifs().len(), 1);
     assert!(model.folded_ifs()[0].taken_then);
     // The published tagger is a small ParT: its pair MLP and its eight particle blocks'
-    // attentions are fused as in the paper's model; its exporter computed the full pair matrix,
-    // so it has no ScatterND. Its scores are checked against onnxruntime in sophon_parity.rs.
+    // attentions are fused as in the paper's model, and its 44 layer norms replaced; its
+    // exporter computed the full pair matrix, so it has no ScatterND. Its scores are checked
+    // against onnxruntime in sophon_parity.rs.
     assert_eq!(
         (
             model.fast_scatters(),
             model.pointwise_mlps(),
             model.bias_softmaxes(),
-            model.bias_attentions()
+            model.bias_attentions(),
+            model.layer_norms()
         ),
-        (0, 1, 8, 8),
+        (0, 1, 8, 8, 44),
         "{model:?}"
     );
     let err = model

@@ -1,20 +1,21 @@
-//! `Softmax(x + bias)` over the last axis as one pass per row.
+//! `Softmax(x + bias)` over the last axis, the bias added while each row is in cache.
 //!
 //! Why: every ParT attention block adds the pair-embedding bias (and the padding mask) to its
 //! `[N, heads, P, P]` attention scores and takes the softmax over the keys. tract runs the
 //! add and the softmax as two operators, each streaming the whole tensor through memory
-//! (4 MB per event and block at P = 256). Here each row gets its bias while it is in cache
-//! and goes straight through tract's own softmax kernels (maximum, exponentials with their
-//! sum, scaling), so the result is what tract's `Softmax` computes on the sum.
+//! (4 MB per event and block at P = 256). Here each row gets its bias and loses its maximum
+//! while it is in cache, and a block of rows goes through tract's own exponential kernel (the
+//! one of its `Softmax`), so the result is what tract computes on the sum up to the order of
+//! the additions in each row's total.
 
+use super::lanes::{lane_max, lane_sum};
 use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
 use tract_onnx::tract_core::ops::math::Add;
 use tract_onnx::tract_core::ops::nn::{Softmax, SoftmaxKind};
-use tract_onnx::tract_core::tract_linalg::element_wise::ElementWise;
-use tract_onnx::tract_core::tract_linalg::reduce::{MapReduce, Reduce};
+use tract_onnx::tract_core::tract_linalg::reduce::MapReduce;
 use tract_onnx::tract_core::tract_linalg::routines::Func;
 
 /// `softmax(x + bias)` over the last axis; `x` and `bias` are f32 tensors of one shape.
@@ -55,21 +56,23 @@ impl EvalOp for BiasSoftmax {
     }
 }
 
-/// tract's softmax kernels (maximum, exponentials with their sum, scaling), applied row by
-/// row to scores with their bias added while the row is in cache.
+/// Rows of scores with their bias, this many values at a time (64 KiB, in cache): each block
+/// takes one call of tract's exponential kernel, however short its rows (SophonAK4's are 8 to
+/// 128 long; a kernel call per row cost more than its arithmetic).
+const BLOCK: usize = 16 * 1024;
+
+/// Softmax of scores plus bias, row by row: the bias added and the row's maximum taken out
+/// while the row is in cache, tract's exponential kernel over a block of rows, then each row
+/// scaled by the inverse of its sum.
 pub struct BiasedSoftmaxRows {
-    max: Box<dyn Reduce<f32>>,
     exp_sum: Box<dyn MapReduce<f32, f32>>,
-    scale: Box<dyn ElementWise<f32, f32>>,
 }
 
 impl BiasedSoftmaxRows {
-    /// The kernels tract picks for this machine.
+    /// The kernel tract picks for this machine.
     pub fn new() -> TractResult<Self> {
         Ok(BiasedSoftmaxRows {
-            max: Func::ReduceMax.reduce_f32()?,
             exp_sum: Func::Softmax2.map_reduce_f32()?,
-            scale: Func::MulByScalar.ew_f32_param()?,
         })
     }
 
@@ -86,11 +89,19 @@ impl BiasedSoftmaxRows {
                 bias.len()
             );
         }
-        for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
-            scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
-            let m = self.max.run(scores)?;
-            let sum = self.exp_sum.run_with_params(scores, m)?;
-            self.scale.run_with_params(scores, sum.recip())?;
+        let block = row * (BLOCK / row).max(1);
+        for (scores, bias) in scores.chunks_mut(block).zip(bias.chunks(block)) {
+            for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
+                scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
+                let max = lane_max(scores);
+                scores.iter_mut().for_each(|s| *s -= max);
+            }
+            // exp(x - 0) in place; the block's total is of no use.
+            self.exp_sum.run_with_params(scores, 0.0)?;
+            for scores in scores.chunks_exact_mut(row) {
+                let inverse = lane_sum(scores, |x| x).recip();
+                scores.iter_mut().for_each(|s| *s *= inverse);
+            }
         }
         Ok(())
     }

@@ -1,4 +1,4 @@
-//! Layer normalisation over the last axis with sums kept in sixteen lanes.
+//! Layer normalisation over the last axis with sums kept in sixteen lanes ([`lane_sum`]).
 //!
 //! Why: tract's `LayerNorm` takes each row's variance through its fused RmsNorm kernel, which
 //! has a vector body only for AVX-512; on other x86 machines (the AMD EPYC VM of
@@ -9,16 +9,18 @@
 //! tract, so the result differs from tract's only by the order of the additions.
 //!
 //! The pass replaces every f32 `LayerNorm` over the last axis (tract detects them from the
-//! ONNX exporters' `ReduceMean → Sub → …` chains in decluttering); other axes stay with
-//! tract. Parity with tract's own evaluation is a unit test here.
+//! ONNX exporters' `ReduceMean → Sub → …` chains in decluttering) and folds in the constant
+//! per-channel `Mul` and `Add` after it (the learned scale and shift, which tract would run as
+//! two more passes over the tensor); other axes stay with tract. Parity with tract's own
+//! evaluation is a unit test here.
 
+use super::lanes::lane_sum;
 use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
+use tract_onnx::tract_core::ops::binary::TypedBinOp;
+use tract_onnx::tract_core::ops::math::{Add, Mul};
 use tract_onnx::tract_core::ops::nn::LayerNorm;
-
-/// Independent partial sums per row: enough to fill two AVX or four SSE registers.
-const LANES: usize = 16;
 
 /// `(x - mean) / sqrt(var + eps)` over the last axis, then `· scale + bias` where the node
 /// has those inputs (tract's `LayerNorm` contract: `[x]` or `[x, scale, bias]`, f32).
@@ -86,18 +88,6 @@ impl EvalOp for LastAxisLayerNorm {
     }
 }
 
-/// The sum of `f` over `row`, accumulated in [`LANES`] lanes.
-fn lane_sum(row: &[f32], f: impl Fn(f32) -> f32) -> f32 {
-    let (chunks, tail) = row.as_chunks::<LANES>();
-    let mut lanes = [0f32; LANES];
-    for chunk in chunks {
-        for (lane, &x) in lanes.iter_mut().zip(chunk) {
-            *lane += f(x);
-        }
-    }
-    lanes.iter().sum::<f32>() + tail.iter().map(|&x| f(x)).sum::<f32>()
-}
-
 /// One row in place: `(x - mean) / sqrt(var + eps)`.
 fn normalize(row: &mut [f32], eps: f32) {
     let n = row.len() as f32;
@@ -115,21 +105,75 @@ impl TypedOp for LastAxisLayerNorm {
     }
 }
 
-/// Replaces every f32 `LayerNorm` over the last axis of `model` by [`LastAxisLayerNorm`];
-/// returns how many it replaced.
+/// Replaces every f32 `LayerNorm` over the last axis of `model` by [`LastAxisLayerNorm`],
+/// with the per-channel constant `Mul` and `Add` that follow it (the learned affine part, as
+/// ONNX exporters write it) folded in; returns how many it replaced.
 pub fn use_last_axis_layer_norms(model: &mut TypedModel) -> TractResult<usize> {
-    rewrite_all(model, last_axis_layer_norm, |model, id, op| {
+    rewrite_all(model, last_axis_layer_norm, |model, id, (op, affine)| {
         let node = model.node(id);
         let mut patch = TypedModelPatch::new("last_axis_layer_norm");
-        let taps = patch.taps(model, &node.inputs)?;
+        let mut taps = patch.taps(model, &node.inputs)?;
+        let mut last = id;
+        if let Some(affine) = affine {
+            for (name, values) in [("scale", affine.scale), ("bias", affine.bias)] {
+                let konst = patch.add_const(format!("{}.{name}", node.name), tensor1(&values))?;
+                taps.push(konst);
+            }
+            last = affine.last;
+        }
         let out = patch.wire_node(format!("{}.last_axis", node.name), op, &taps)?;
-        patch.shunt_outside(model, id.into(), out[0])?;
+        patch.shunt_outside(model, last.into(), out[0])?;
         Ok(patch)
     })
 }
 
-/// If node `id` is a `LayerNorm` [`use_last_axis_layer_norms`] replaces, its replacement.
-fn last_axis_layer_norm(model: &TypedModel, id: usize) -> TractResult<Option<LastAxisLayerNorm>> {
+/// The affine part after a layer norm: `· scale + bias`, and the node that ends it.
+struct Affine {
+    scale: Vec<f32>,
+    bias: Vec<f32>,
+    last: usize,
+}
+
+/// The node read alone by node `id`, with the values of its constant other input if it is
+/// a `Mul` (`is_mul`) or `Add` of `id` and a constant of `dim` values along the last axis.
+fn per_channel(
+    model: &TypedModel,
+    id: usize,
+    dim: usize,
+    is_mul: bool,
+) -> TractResult<Option<(usize, Vec<f32>)>> {
+    let successors = &model.node(id).outputs[0].successors;
+    let [next] = successors[..] else {
+        return Ok(None);
+    };
+    let node = model.node(next.node);
+    let Some(op) = node.op_as::<TypedBinOp>() else {
+        return Ok(None);
+    };
+    if (is_mul && !op.0.is::<Mul>()) || (!is_mul && !op.0.is::<Add>()) || node.inputs.len() != 2 {
+        return Ok(None);
+    }
+    let other = node.inputs[1 - next.slot];
+    let shape_kept =
+        model.outlet_fact(next.node.into())?.shape == model.outlet_fact(id.into())?.shape;
+    let values = model.outlet_fact(other)?.konst.as_ref().filter(|k| {
+        k.datum_type() == f32::datum_type() && k.len() == dim && k.shape().last() == Some(&dim)
+    });
+    match values {
+        Some(k) if shape_kept => Ok(Some((
+            next.node,
+            k.try_as_plain_ram()?.as_slice::<f32>()?.to_vec(),
+        ))),
+        _ => Ok(None),
+    }
+}
+
+/// If node `id` is a `LayerNorm` [`use_last_axis_layer_norms`] replaces, its replacement and
+/// the affine part to fold into it.
+fn last_axis_layer_norm(
+    model: &TypedModel,
+    id: usize,
+) -> TractResult<Option<(LastAxisLayerNorm, Option<Affine>)>> {
     let node = model.node(id);
     let Some(op) = node.op_as::<LayerNorm>() else {
         return Ok(None);
@@ -141,19 +185,41 @@ fn last_axis_layer_norm(model: &TypedModel, id: usize) -> TractResult<Option<Las
         .collect::<TractResult<Vec<_>>>()?;
     facts.push(model.outlet_fact(id.into())?);
     let f32_only = facts.iter().all(|f| f.datum_type == f32::datum_type());
-    let rank = model.outlet_fact(node.inputs[0])?.rank();
+    let shape = &model.outlet_fact(node.inputs[0])?.shape;
+    let rank = shape.rank();
     if !f32_only || rank == 0 || op.axis != rank - 1 || op.eps.rank() != 0 {
         return Ok(None);
     }
-    Ok(Some(LastAxisLayerNorm {
+    let replacement = LastAxisLayerNorm {
         eps: op.eps.clone(),
-    }))
+    };
+    // The affine part folds only into a norm without one, over a dimension known here.
+    let dim = shape[rank - 1]
+        .to_usize()
+        .ok()
+        .filter(|_| node.inputs.len() == 1);
+    let Some(dim) = dim else {
+        return Ok(Some((replacement, None)));
+    };
+    let affine = match per_channel(model, id, dim, true)? {
+        Some((mul, scale)) => match per_channel(model, mul, dim, false)? {
+            Some((last, bias)) => Some(Affine { scale, bias, last }),
+            None => Some(Affine {
+                scale,
+                bias: vec![0.0; dim],
+                last: mul,
+            }),
+        },
+        None => None,
+    };
+    Ok(Some((replacement, affine)))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+    use tract_onnx::tract_core::ops::math::{add, mul};
 
     #[test]
     fn a_row_is_centred_and_scaled_then_gets_its_affine_part() {
@@ -185,6 +251,44 @@ mod tests {
                 got[k]
             );
         }
+    }
+
+    #[test]
+    fn the_scale_and_shift_after_a_norm_fold_into_it_and_match_tract() {
+        // x [3, 5] → LayerNorm → · scale[5] → + shift[5] → · 2 (a scalar, not folded).
+        let mut model = TypedModel::default();
+        let x = model.add_source("x", f32::fact([3, 5])).unwrap();
+        let norm = LayerNorm {
+            axis: 1,
+            eps: rctensor0(1e-5f32),
+        };
+        let mut wire = model.wire_node("norm", norm, &[x]).unwrap()[0];
+        let per_channel = |seed| Tensor::from_shape(&[1, 5], &values(5, seed)).unwrap();
+        let constants = [
+            (per_channel(8), mul()),
+            (per_channel(9), add()),
+            (tensor2(&[[2.0f32]]), mul()),
+        ];
+        for (k, (value, op)) in constants.into_iter().enumerate() {
+            let c = model.add_const(format!("c{k}"), value).unwrap();
+            wire = model.wire_node(format!("op{k}"), op, &[wire, c]).unwrap()[0];
+        }
+        model.select_output_outlets(&[wire]).unwrap();
+        let mut replaced = model.clone();
+        assert_eq!(use_last_axis_layer_norms(&mut replaced).unwrap(), 1);
+        let binary_ops = replaced
+            .nodes()
+            .iter()
+            .filter(|n| n.op_is::<TypedBinOp>())
+            .count();
+        assert_eq!(binary_ops, 1, "only the scalar product is left");
+        let input = tvec![
+            Tensor::from_shape(&[3, 5], &values(15, 10))
+                .unwrap()
+                .into_tvalue()
+        ];
+        let worst = max_difference(&run(model, &input), &run(replaced, &input));
+        assert!(worst < 1e-5, "worst difference {worst}");
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod attention;
 pub mod bench;
 pub mod bias_softmax;
 pub mod fold_if;
+mod lanes;
 pub mod layer_norm;
 pub mod model;
 pub mod pointwise_mlp;

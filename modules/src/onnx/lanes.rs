@@ -1,0 +1,57 @@
+//! Reductions of f32 rows in sixteen independent lanes.
+//!
+//! Why: a plain `iter().sum()` or `fold(max)` waits on every step for the one before, and the
+//! compiler may not reorder float additions; sixteen running lanes let it issue vector
+//! instructions on any x86-64 (SSE2 upwards) without `unsafe` or per-CPU builds. The order of
+//! the additions depends only on the row's length, never on where it starts in memory, so the
+//! results are the same run to run.
+
+/// Independent partial results per row: enough to fill two AVX or four SSE registers.
+const LANES: usize = 16;
+
+/// The sum of `f` over `row`.
+pub fn lane_sum(row: &[f32], f: impl Fn(f32) -> f32) -> f32 {
+    let (chunks, tail) = row.as_chunks::<LANES>();
+    let mut lanes = [0f32; LANES];
+    for chunk in chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane += f(x);
+        }
+    }
+    lanes.iter().sum::<f32>() + tail.iter().map(|&x| f(x)).sum::<f32>()
+}
+
+/// The largest value of `row` (−∞ for an empty row; NaNs are passed over, as by `f32::max`).
+pub fn lane_max(row: &[f32]) -> f32 {
+    let (chunks, tail) = row.as_chunks::<LANES>();
+    let mut lanes = [f32::NEG_INFINITY; LANES];
+    for chunk in chunks {
+        for (lane, &x) in lanes.iter_mut().zip(chunk) {
+            *lane = lane.max(x);
+        }
+    }
+    lanes
+        .iter()
+        .chain(tail)
+        .fold(f32::NEG_INFINITY, |m, &x| m.max(x))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sums_and_maxima_cover_the_full_lanes_and_the_tail() {
+        // 37 values: two chunks of sixteen and a tail of five.
+        let row: Vec<f32> = (0..37).map(|i| ((i * 7) % 37) as f32 - 18.0).collect();
+        let plain: f32 = row.iter().map(|x| x * x).sum();
+        assert!((lane_sum(&row, |x| x * x) - plain).abs() < 1e-3);
+        assert_eq!(lane_max(&row), 18.0);
+        assert_eq!(
+            lane_max(&row[..3]),
+            row[..3].iter().fold(f32::MIN, |m, &x| m.max(x))
+        );
+        assert_eq!(lane_max(&[]), f32::NEG_INFINITY);
+        assert_eq!(lane_sum(&[], |x| x), 0.0);
+    }
+}
