@@ -18,22 +18,49 @@ pub fn lane_sum(row: &[f32], f: impl Fn(f32) -> f32) -> f32 {
             *lane += f(x);
         }
     }
-    lanes.iter().sum::<f32>() + tail.iter().map(|&x| f(x)).sum::<f32>()
+    for (lane, x) in lanes.iter_mut().zip(padded(tail, 0.0, &f)) {
+        *lane += x;
+    }
+    fold_halves(lanes, |a, b| a + b)
 }
 
 /// The largest value of `row` (−∞ for an empty row; NaNs are passed over, as by `f32::max`).
 pub fn lane_max(row: &[f32]) -> f32 {
     let (chunks, tail) = row.as_chunks::<LANES>();
     let mut lanes = [f32::NEG_INFINITY; LANES];
-    for chunk in chunks {
+    for chunk in chunks
+        .iter()
+        .chain([&padded(tail, f32::NEG_INFINITY, &|x| x)])
+    {
         for (lane, &x) in lanes.iter_mut().zip(chunk) {
             *lane = lane.max(x);
         }
     }
-    lanes
-        .iter()
-        .chain(tail)
-        .fold(f32::NEG_INFINITY, |m, &x| m.max(x))
+    fold_halves(lanes, f32::max)
+}
+
+/// `f` of the tail's values, then `neutral` (for which `f` is not called) up to a full
+/// chunk: the tail takes the lanes' vector operations too (SophonAK4's class blocks have
+/// rows of 17).
+fn padded(tail: &[f32], neutral: f32, f: &impl Fn(f32) -> f32) -> [f32; LANES] {
+    let mut chunk = [neutral; LANES];
+    for (c, &x) in chunk.iter_mut().zip(tail) {
+        *c = f(x);
+    }
+    chunk
+}
+
+/// The lanes combined by halves (8 + 8, then 4 + 4, ...): four dependent steps instead of
+/// fifteen, which is what short rows (16 keys) pay most for.
+fn fold_halves(mut lanes: [f32; LANES], combine: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for i in 0..width {
+            lanes[i] = combine(lanes[i], lanes[i + width]);
+        }
+    }
+    lanes[0]
 }
 
 #[cfg(test)]
