@@ -190,10 +190,11 @@ fn sophonak4_loads_as_it_is_on_disk() {
         .unwrap();
     assert_eq!(model.folded_ifs().len(), 1);
     assert!(model.folded_ifs()[0].taken_then);
-    // The published tagger is a small ParT: its pair MLP and its eight particle blocks'
-    // attentions are fused as in the paper's model, and its 44 layer norms replaced; its
-    // exporter computed the full pair matrix, so it has no ScatterND. Its scores are checked
-    // against onnxruntime in sophon_parity.rs.
+    // The published tagger is a small ParT: its pair MLP and the attentions of its eight
+    // particle and two class blocks are fused as in the paper's model (its eleventh softmax
+    // with a bias is the output's, over logits plus a constant), its 44 layer norms replaced;
+    // its exporter computed the full pair matrix, so it has no ScatterND. Its scores are
+    // checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
         (
             model.fast_scatters(),
@@ -202,7 +203,7 @@ fn sophonak4_loads_as_it_is_on_disk() {
             model.bias_attentions(),
             model.layer_norms()
         ),
-        (0, 1, 8, 8, 44),
+        (0, 1, 11, 10, 44),
         "{model:?}"
     );
     let err = model

@@ -71,13 +71,13 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
     );
     assert_eq!(
         model.bias_softmaxes(),
-        2,
-        "both particle blocks add their attention bias inside the softmax"
+        3,
+        "both particle blocks and the class block add their attention bias inside the softmax"
     );
     assert_eq!(
         model.bias_attentions(),
-        2,
-        "both particle blocks run their attention one head at a time"
+        3,
+        "the three blocks run their attention one head at a time"
     );
     let r = reference();
     for (item, expected) in r.items.iter().zip(&r.softmax) {

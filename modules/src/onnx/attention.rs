@@ -13,11 +13,13 @@
 //! The pass reads the pattern from tract's decluttered graph by the roles of the einsums'
 //! axes, not by their letters: an `EinSum` whose output is `[batch, head, query, key]`
 //! (contracting one depth axis of `Q` and `K`; other axes of size 1), read only by a
-//! `BiasSoftmax`, read only by an `EinSum` contracting the keys with `V`. Parity with tract's
+//! `BiasSoftmax`, read only by an `EinSum` contracting the keys with `V`. A class block's
+//! attention, whose one query (the class token) has no axis, is the same with
+//! `[batch, head, key]` scores. Parity with tract's
 //! own evaluation is a unit test here; parity of whole models with onnxruntime is the ParT
 //! and SophonAK4 parity tests.
 
-use super::bias_softmax::{BiasSoftmax, BiasedSoftmaxRows};
+use super::bias_softmax::{BiasSoftmax, BiasedSoftmaxRows, full_bias};
 use super::rewrite::rewrite_all;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::axes::Axis;
@@ -33,15 +35,17 @@ pub struct Roles {
     pub batch: usize,
     /// The head axis.
     pub head: usize,
-    /// The sequence axis: queries for `Q` and the output, keys for `K` and `V`.
-    pub position: usize,
+    /// The sequence axis: queries for `Q` and the output, keys for `K` and `V`. `Q` and the
+    /// output of a class block have none: one query, the class token.
+    pub position: Option<usize>,
     /// The feature axis within a head.
     pub depth: usize,
 }
 
 /// `softmax(scale · Q Kᵀ + bias) V` per batch item and head. Inputs: `Q`, `K`, `bias`, `V`;
-/// `bias` is `[batch, head, query, key]`, the others hold their roles where [`Roles`] says,
-/// with any further axes of size 1. The output is rank 4, its axes where `out` says.
+/// `bias` is `[batch, head, query, key]` (`[batch, head, key]` without a query axis), or
+/// broadcasts to it; the others hold their roles where [`Roles`] says, with any further axes
+/// of size 1. The output has rank 4 (3 without a query axis), its axes where `out` says.
 #[derive(Debug, Clone)]
 pub struct BiasAttention {
     /// Multiplies the scores (the pass folds constant scalings of `Q` and `K` into it).
@@ -67,15 +71,21 @@ impl PartialEq for BiasAttention {
 impl Eq for BiasAttention {}
 
 impl Roles {
-    /// The sizes of `shape`'s batch, head, position and depth axes, `None` if it lacks one.
+    /// The sizes of `shape`'s batch, head, position (1 if none) and depth axes, `None` if it
+    /// lacks one.
     fn dims(&self, shape: &[usize]) -> Option<[usize; 4]> {
         let size = |axis: usize| shape.get(axis).copied();
         Some([
             size(self.batch)?,
             size(self.head)?,
-            size(self.position)?,
+            self.position.map_or(Some(1), size)?,
             size(self.depth)?,
         ])
+    }
+
+    /// The stride of the position axis in `strides` (0 without one: a single position).
+    fn position_stride(&self, strides: &[usize]) -> isize {
+        self.position.map_or(0, |p| strides[p] as isize)
     }
 }
 
@@ -112,17 +122,24 @@ impl EvalOp for BiasAttention {
         let v_depth = v_dims[3];
         let consistent = k_dims == [batch, heads, keys, depth]
             && v_dims == [batch, heads, keys, v_depth]
-            && bias.shape() == [batch, heads, queries, keys];
+            && self.q.position.is_some() == self.out.position.is_some();
         if !consistent {
-            bail!(
-                "BiasAttention: Q {qs:?}, K {ks:?}, bias {:?}, V {vs:?} do not fit {self:?}",
-                bias.shape()
-            );
+            bail!("BiasAttention: Q {qs:?}, K {ks:?}, V {vs:?} do not fit {self:?}");
         }
-        let mut out_shape = [0usize; 4];
+        let with_query = |n: usize| -> TVec<usize> {
+            match self.q.position {
+                Some(_) => tvec![batch, heads, queries, n],
+                None => tvec![batch, heads, n],
+            }
+        };
+        let bias =
+            full_bias(&bias, &with_query(keys)).map_err(|e| format_err!("BiasAttention: {e}"))?;
+        let mut out_shape: TVec<usize> = tvec![0; with_query(v_depth).len()];
         out_shape[self.out.batch] = batch;
         out_shape[self.out.head] = heads;
-        out_shape[self.out.position] = queries;
+        if let Some(p) = self.out.position {
+            out_shape[p] = queries;
+        }
         out_shape[self.out.depth] = v_depth;
         // Tract tensors, not `Vec`s: tract's kernels take aligned buffers, and its reductions
         // sum in an order that depends on where a buffer starts (so on malloc, run to run).
@@ -169,11 +186,11 @@ impl EvalOp for BiasAttention {
                         keys,
                         self.scale,
                         qd.as_ptr().add(q_at),
-                        q_st[self.q.position] as isize,
+                        self.q.position_stride(&q_st),
                         q_st[self.q.depth] as isize,
                         kd.as_ptr().add(k_at),
                         k_st[self.k.depth] as isize,
-                        k_st[self.k.position] as isize,
+                        self.k.position_stride(&k_st),
                         0.0,
                         scores.as_mut_ptr(),
                         keys as isize,
@@ -193,11 +210,11 @@ impl EvalOp for BiasAttention {
                         keys as isize,
                         1,
                         vd.as_ptr().add(v_at),
-                        v_st[self.v.position] as isize,
+                        self.v.position_stride(&v_st),
                         v_st[self.v.depth] as isize,
                         0.0,
                         out.as_mut_ptr().add(o_at),
-                        o_st[self.out.position] as isize,
+                        self.out.position_stride(&o_st),
                         o_st[self.out.depth] as isize,
                     );
                 }
@@ -213,10 +230,13 @@ impl TypedOp for BiasAttention {
 
     fn output_facts(&self, inputs: &[&TypedFact]) -> TractResult<TVec<TypedFact>> {
         let (q, v) = (&inputs[0].shape, &inputs[3].shape);
-        let mut shape: TVec<TDim> = tvec![0.to_dim(); 4];
+        let rank = 3 + usize::from(self.out.position.is_some());
+        let mut shape: TVec<TDim> = tvec![0.to_dim(); rank];
         shape[self.out.batch] = q[self.q.batch].clone();
         shape[self.out.head] = q[self.q.head].clone();
-        shape[self.out.position] = q[self.q.position].clone();
+        if let (Some(out), Some(q_at)) = (self.out.position, self.q.position) {
+            shape[out] = q[q_at].clone();
+        }
         shape[self.out.depth] = v[self.v.depth].clone();
         Ok(tvec!(f32::fact(shape)))
     }
@@ -263,9 +283,12 @@ fn unscaled(model: &TypedModel, wire: OutletId) -> TractResult<(OutletId, f32)> 
     Ok((wire, 1.0))
 }
 
-/// Where an axis of a two-input, one-output einsum appears: its position in each input and
-/// the output, `None` where absent; `None` overall if it appears twice in one of them.
-fn slots(axis: &Axis) -> Option<[Option<usize>; 3]> {
+/// Where an axis of a two-input, one-output einsum appears: its position in the first input,
+/// the second and the output, `None` where absent.
+type Slots = [Option<usize>; 3];
+
+/// The [`Slots`] of `axis`; `None` if it appears twice in one of the tensors.
+fn slots(axis: &Axis) -> Option<Slots> {
     let once = |positions: &[usize]| match positions {
         [] => Some(None),
         [p] => Some(Some(*p)),
@@ -279,7 +302,7 @@ fn slots(axis: &Axis) -> Option<[Option<usize>; 3]> {
 }
 
 /// The einsum at `id` as a two-input, one-output f32 product: the slots of its axes.
-fn einsum_slots(model: &TypedModel, id: usize) -> TractResult<Option<Vec<[Option<usize>; 3]>>> {
+fn einsum_slots(model: &TypedModel, id: usize) -> TractResult<Option<Vec<Slots>>> {
     let node = model.node(id);
     let Some(op) = node.op_as::<EinSum>() else {
         return Ok(None);
@@ -299,8 +322,8 @@ fn einsum_slots(model: &TypedModel, id: usize) -> TractResult<Option<Vec<[Option
 fn others_are_units(
     model: &TypedModel,
     id: usize,
-    slots: &[[Option<usize>; 3]],
-    roles: &[[Option<usize>; 3]],
+    slots: &[Slots],
+    roles: &[Slots],
 ) -> TractResult<bool> {
     let node = model.node(id);
     for s in slots.iter().filter(|s| !roles.contains(s)) {
@@ -324,98 +347,35 @@ type Found = (BiasAttention, [OutletId; 4]);
 
 /// If node `id` starts an attention chain [`fuse_bias_attentions`] can fuse, what it found.
 fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
-    // Scores: out = [batch, head, query, key]; batch and head in Q and K, the query in Q
-    // alone, the key in K alone, one depth contracted.
-    let Some(axes) = einsum_slots(model, id)? else {
+    let rank = model.outlet_fact(id.into())?.rank();
+    let Some(axes) = einsum_slots(model, id)?.filter(|_| rank == 3 || rank == 4) else {
         return Ok(None);
     };
-    let at_output = |p: usize| axes.iter().find(|s| s[2] == Some(p)).copied();
-    let (Some(batch), Some(head), Some(query), Some(key)) =
-        (at_output(0), at_output(1), at_output(2), at_output(3))
-    else {
+    let Some((q, k, roles)) = scores_roles(&axes, rank) else {
         return Ok(None);
     };
-    let depths: Vec<_> = axes
-        .iter()
-        .filter(|s| s[0].is_some() && s[1].is_some() && s[2].is_none())
-        .copied()
-        .collect();
-    let [depth] = depths[..] else {
-        return Ok(None);
-    };
-    let in_both = |s: [Option<usize>; 3]| s[0].is_some() && s[1].is_some();
-    let shaped = model.outlet_fact(id.into())?.rank() == 4
-        && in_both(batch)
-        && in_both(head)
-        && query[1].is_none()
-        && key[0].is_none()
-        && others_are_units(model, id, &axes, &[batch, head, query, key, depth])?;
-    if !shaped {
+    if !others_are_units(model, id, &axes, &roles)? {
         return Ok(None);
     }
-    let (Some(qb), Some(qh), Some(qq), Some(qd)) = (batch[0], head[0], query[0], depth[0]) else {
-        return Ok(None);
-    };
-    let (Some(kb), Some(kh), Some(kk), Some(kd)) = (batch[1], head[1], key[1], depth[1]) else {
-        return Ok(None);
-    };
-    // The softmax: the scores plus a bias of their shape, read only by the second product.
-    let softmax = model.node(id).outputs[0].successors[0];
-    let softmax = model.node(softmax.node);
+    // The softmax: the scores plus a bias, read only by the second product.
+    let softmax = model.node(model.node(id).outputs[0].successors[0].node);
     if !softmax.op_is::<BiasSoftmax>()
         || softmax.inputs[0] != id.into()
         || softmax.outputs[0].successors.len() != 1
     {
         return Ok(None);
     }
-    // The product with V: the probabilities' batch, head and query go to the output, their
-    // key is contracted with V's position, V's depth goes to the output.
     let product = softmax.outputs[0].successors[0].node;
     let Some(axes) = einsum_slots(model, product)? else {
         return Ok(None);
     };
-    if model.node(product).inputs[0] != softmax.id.into() {
-        return Ok(None);
-    }
-    let at_probabilities = |p: usize| axes.iter().find(|s| s[0] == Some(p)).copied();
-    let (Some(batch), Some(head), Some(query), Some(key)) = (
-        at_probabilities(0),
-        at_probabilities(1),
-        at_probabilities(2),
-        at_probabilities(3),
-    ) else {
+    let Some((v, out, roles)) = values_roles(&axes, rank) else {
         return Ok(None);
     };
-    let v_depths: Vec<_> = axes
-        .iter()
-        .filter(|s| s[0].is_none() && s[1].is_some() && s[2].is_some())
-        .copied()
-        .collect();
-    let [v_depth] = v_depths[..] else {
-        return Ok(None);
-    };
-    let shaped = model.outlet_fact(product.into())?.rank() == 4
-        && query[1].is_none()
-        && key[2].is_none()
-        && others_are_units(model, product, &axes, &[batch, head, query, key, v_depth])?;
-    let roles = |b: [Option<usize>; 3], h: [Option<usize>; 3], p: [Option<usize>; 3], d, slot| {
-        Some(Roles {
-            batch: b[slot]?,
-            head: h[slot]?,
-            position: p[slot]?,
-            depth: d,
-        })
-    };
-    let (Some(vd), Some(od)) = (v_depth[1], v_depth[2]) else {
-        return Ok(None);
-    };
-    let (Some(v), Some(out)) = (
-        roles(batch, head, key, vd, 1),
-        roles(batch, head, query, od, 2),
-    ) else {
-        return Ok(None);
-    };
-    if !shaped {
+    let fits = model.node(product).inputs[0] == softmax.id.into()
+        && model.outlet_fact(product.into())?.rank() == rank
+        && others_are_units(model, product, &axes, &roles)?;
+    if !fits {
         return Ok(None);
     }
     let scores = model.node(id);
@@ -423,18 +383,8 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
     let (k_input, k_scale) = unscaled(model, scores.inputs[1])?;
     let op = BiasAttention {
         scale: q_scale * k_scale,
-        q: Roles {
-            batch: qb,
-            head: qh,
-            position: qq,
-            depth: qd,
-        },
-        k: Roles {
-            batch: kb,
-            head: kh,
-            position: kk,
-            depth: kd,
-        },
+        q,
+        k,
         v,
         out,
     };
@@ -447,6 +397,83 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
     Ok(Some((op, inputs)))
 }
 
+/// The one slot `keep` accepts, if exactly one does.
+fn single(axes: &[Slots], keep: impl Fn(&Slots) -> bool) -> Option<Slots> {
+    let mut kept = axes.iter().filter(|s| keep(s));
+    match (kept.next(), kept.next()) {
+        (Some(s), None) => Some(*s),
+        _ => None,
+    }
+}
+
+/// The scores einsum (`Q`, `K` → `[batch, head, query, key]`, or `[batch, head, key]` for a
+/// class token's one query, of `rank` 4 or 3) read by its axes: batch and head in `Q` and `K`,
+/// the query in `Q` alone, the key in `K` alone, one depth contracted. The roles of `Q`'s and
+/// `K`'s axes, and the slots that have a role.
+fn scores_roles(axes: &[Slots], rank: usize) -> Option<(Roles, Roles, Vec<Slots>)> {
+    let at = |p: usize| single(axes, |s| s[2] == Some(p));
+    let (batch, head, key) = (at(0)?, at(1)?, at(rank - 1)?);
+    let query = if rank == 4 { Some(at(2)?) } else { None };
+    let depth = single(axes, |s| s[0].is_some() && s[1].is_some() && s[2].is_none())?;
+    if key[0].is_some() || query.is_some_and(|q| q[1].is_some()) {
+        return None;
+    }
+    let q = Roles {
+        batch: batch[0]?,
+        head: head[0]?,
+        position: query.and_then(|q| q[0]),
+        depth: depth[0]?,
+    };
+    if query.is_some() && q.position.is_none() {
+        return None;
+    }
+    let k = Roles {
+        batch: batch[1]?,
+        head: head[1]?,
+        position: Some(key[1]?),
+        depth: depth[1]?,
+    };
+    Some((
+        q,
+        k,
+        [batch, head, key, depth].into_iter().chain(query).collect(),
+    ))
+}
+
+/// The product of the probabilities (`[batch, head, (query,) key]`, of `rank`) with `V` read
+/// by its axes: batch and head in `V` and the output, the query to the output, the key
+/// contracted with `V`'s position, `V`'s depth to the output. The roles of `V`'s and the
+/// output's axes, and the slots that have a role.
+fn values_roles(axes: &[Slots], rank: usize) -> Option<(Roles, Roles, Vec<Slots>)> {
+    let at = |p: usize| single(axes, |s| s[0] == Some(p));
+    let (batch, head, key) = (at(0)?, at(1)?, at(rank - 1)?);
+    let query = if rank == 4 { Some(at(2)?) } else { None };
+    let depth = single(axes, |s| s[0].is_none() && s[1].is_some() && s[2].is_some())?;
+    if key[2].is_some() || query.is_some_and(|q| q[1].is_some()) {
+        return None;
+    }
+    let v = Roles {
+        batch: batch[1]?,
+        head: head[1]?,
+        position: Some(key[1]?),
+        depth: depth[1]?,
+    };
+    let out = Roles {
+        batch: batch[2]?,
+        head: head[2]?,
+        position: query.and_then(|q| q[2]),
+        depth: depth[2]?,
+    };
+    if query.is_some() && out.position.is_none() {
+        return None;
+    }
+    Some((
+        v,
+        out,
+        [batch, head, key, depth].into_iter().chain(query).collect(),
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -456,7 +483,7 @@ mod tests {
     const PLAIN: Roles = Roles {
         batch: 0,
         head: 1,
-        position: 2,
+        position: Some(2),
         depth: 3,
     };
 
@@ -538,12 +565,19 @@ mod tests {
     }
 
     #[test]
-    fn the_tiny_parts_particle_attentions_fuse_and_match_tract() {
+    fn the_tiny_parts_attentions_fuse_and_match_tract() {
         let mut plain = tiny_part();
         fuse_bias_softmaxes(&mut plain).unwrap();
         let mut fused = plain.clone();
-        // The two particle blocks; the class block's softmax stays with tract.
-        assert_eq!(fuse_bias_attentions(&mut fused).unwrap(), 2);
+        // The two particle blocks and the class block (one query, the class token).
+        assert_eq!(fuse_bias_attentions(&mut fused).unwrap(), 3);
+        let class_token_queries = fused
+            .nodes()
+            .iter()
+            .filter_map(|n| n.op_as::<BiasAttention>())
+            .filter(|op| op.q.position.is_none())
+            .count();
+        assert_eq!(class_token_queries, 1);
         assert!(!fused.nodes().iter().any(|n| n.op_is::<BiasSoftmax>()));
         let scales: Vec<f32> = fused
             .nodes()
