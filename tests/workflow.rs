@@ -13,6 +13,17 @@ const SMALL: &str = "infer:source.samples=[{process='hh4b', events=1500}, \
                      {process='zz4b', events=300}, {process='zh4b', events=300}, \
                      {process='qcd', events=6000}, {process='ttbar', events=600}]";
 
+/// Pass 2's jet-free region for the tests (working-point scan and ROC), four times the paper's
+/// ellipse on each axis: the toy ParT models barely resolve the masses yet (issue 9), so on
+/// these small samples the paper's (15, 10) GeV ellipse holds one or two events, and whether
+/// one is signal and one background turned on the last bits of the scores. The plumbing under
+/// test is the same.
+const WIDE_REGION: [&str; 2] = [
+    "correct:analysis.wp_scan.region='in_ellipse(m1, m2, 125, 125, 60, 40)'",
+    "correct:analysis.roc.strategies.jetfree='SELECT d AS score, weight, is_signal FROM events \
+     WHERE jetfree AND in_ellipse(m1, m2, 125, 125, 60, 40)'",
+];
+
 fn run_workflow(out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         "run",
@@ -22,6 +33,10 @@ fn run_workflow(out: &Path, extra: &[&str]) -> std::process::Output {
         out.to_str().unwrap(),
         "-s",
         SMALL,
+        "-s",
+        WIDE_REGION[0],
+        "-s",
+        WIDE_REGION[1],
     ];
     args.extend(extra);
     hh4b(&args)
