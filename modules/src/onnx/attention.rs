@@ -83,6 +83,17 @@ impl Roles {
         ])
     }
 
+    /// Whether the roles are distinct axes of a tensor of `rank` (so that the offsets
+    /// [`BiasAttention`] computes from them stay inside the tensor).
+    fn distinct_below(&self, rank: usize) -> bool {
+        let mut axes: TVec<usize> = [self.batch, self.head, self.depth]
+            .into_iter()
+            .chain(self.position)
+            .collect();
+        axes.sort_unstable();
+        axes.windows(2).all(|w| w[0] < w[1]) && axes.last().is_some_and(|&a| a < rank)
+    }
+
     /// The stride of the position axis in `strides` (0 without one: a single position).
     fn position_stride(&self, strides: &[usize]) -> isize {
         self.position.map_or(0, |p| strides[p] as isize)
@@ -112,6 +123,14 @@ impl EvalOp for BiasAttention {
     fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
         let (q, k, bias, v) = args_4!(inputs);
         let (qs, ks, vs) = (q.shape(), k.shape(), v.shape());
+        let out_rank = 3 + usize::from(self.out.position.is_some());
+        let distinct = self.q.distinct_below(qs.len())
+            && self.k.distinct_below(ks.len())
+            && self.v.distinct_below(vs.len())
+            && self.out.distinct_below(out_rank);
+        if !distinct {
+            bail!("BiasAttention: roles {self:?} for Q {qs:?}, K {ks:?}, V {vs:?}");
+        }
         let (Some(q_dims), Some(k_dims), Some(v_dims)) =
             (self.q.dims(qs), self.k.dims(ks), self.v.dims(vs))
         else {
@@ -134,7 +153,7 @@ impl EvalOp for BiasAttention {
         };
         let bias =
             full_bias(&bias, &with_query(keys)).map_err(|e| format_err!("BiasAttention: {e}"))?;
-        let mut out_shape: TVec<usize> = tvec![0; with_query(v_depth).len()];
+        let mut out_shape: TVec<usize> = tvec![0; out_rank];
         out_shape[self.out.batch] = batch;
         out_shape[self.out.head] = heads;
         if let Some(p) = self.out.position {
@@ -351,7 +370,8 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
     let Some(axes) = einsum_slots(model, id)?.filter(|_| rank == 3 || rank == 4) else {
         return Ok(None);
     };
-    let Some((q, k, roles)) = scores_roles(&axes, rank) else {
+    // The scores: `Q` (slot 0) and `K` (slot 1) around the output (slot 2).
+    let Some((q, k, roles)) = roles_around(&axes, rank, [2, 0, 1]) else {
         return Ok(None);
     };
     if !others_are_units(model, id, &axes, &roles)? {
@@ -369,7 +389,8 @@ fn attention_from(model: &TypedModel, id: usize) -> TractResult<Option<Found>> {
     let Some(axes) = einsum_slots(model, product)? else {
         return Ok(None);
     };
-    let Some((v, out, roles)) = values_roles(&axes, rank) else {
+    // The product: the output (slot 2) and `V` (slot 1) around the probabilities (slot 0).
+    let Some((out, v, roles)) = roles_around(&axes, rank, [0, 2, 1]) else {
         return Ok(None);
     };
     let fits = model.node(product).inputs[0] == softmax.id.into()
@@ -406,72 +427,44 @@ fn single(axes: &[Slots], keep: impl Fn(&Slots) -> bool) -> Option<Slots> {
     }
 }
 
-/// The scores einsum (`Q`, `K` → `[batch, head, query, key]`, or `[batch, head, key]` for a
-/// class token's one query, of `rank` 4 or 3) read by its axes: batch and head in `Q` and `K`,
-/// the query in `Q` alone, the key in `K` alone, one depth contracted. The roles of `Q`'s and
-/// `K`'s axes, and the slots that have a role.
-fn scores_roles(axes: &[Slots], rank: usize) -> Option<(Roles, Roles, Vec<Slots>)> {
-    let at = |p: usize| single(axes, |s| s[2] == Some(p));
+/// The roles in one of the two einsums, read from the tensor whose axes are
+/// `[batch, head, (query,) key]` (of `rank` 4, or 3 for a class token's one query): at slot
+/// `reference` (the scores' output; the probabilities' input). Of the other two tensors,
+/// the one at slot `queries` holds the queries (`Q`; the output) and the one at `keys` the
+/// keys (`K`; `V`); batch and head are in both, the query is not in `keys`, the key is not in
+/// `queries`, and one depth axis is in both but not in `reference`. Returns the roles of the
+/// `queries` and `keys` tensors' axes, and the slots that have a role.
+fn roles_around(
+    axes: &[Slots],
+    rank: usize,
+    [reference, queries, keys]: [usize; 3],
+) -> Option<(Roles, Roles, Vec<Slots>)> {
+    let at = |p: usize| single(axes, |s| s[reference] == Some(p));
     let (batch, head, key) = (at(0)?, at(1)?, at(rank - 1)?);
     let query = if rank == 4 { Some(at(2)?) } else { None };
-    let depth = single(axes, |s| s[0].is_some() && s[1].is_some() && s[2].is_none())?;
-    if key[0].is_some() || query.is_some_and(|q| q[1].is_some()) {
+    let depth = single(axes, |s| {
+        s[reference].is_none() && s[queries].is_some() && s[keys].is_some()
+    })?;
+    if key[queries].is_some() || query.is_some_and(|q| q[keys].is_some()) {
         return None;
     }
-    let q = Roles {
-        batch: batch[0]?,
-        head: head[0]?,
-        position: query.and_then(|q| q[0]),
-        depth: depth[0]?,
+    let query_roles = Roles {
+        batch: batch[queries]?,
+        head: head[queries]?,
+        position: query.and_then(|q| q[queries]),
+        depth: depth[queries]?,
     };
-    if query.is_some() && q.position.is_none() {
+    if query.is_some() && query_roles.position.is_none() {
         return None;
     }
-    let k = Roles {
-        batch: batch[1]?,
-        head: head[1]?,
-        position: Some(key[1]?),
-        depth: depth[1]?,
+    let key_roles = Roles {
+        batch: batch[keys]?,
+        head: head[keys]?,
+        position: Some(key[keys]?),
+        depth: depth[keys]?,
     };
-    Some((
-        q,
-        k,
-        [batch, head, key, depth].into_iter().chain(query).collect(),
-    ))
-}
-
-/// The product of the probabilities (`[batch, head, (query,) key]`, of `rank`) with `V` read
-/// by its axes: batch and head in `V` and the output, the query to the output, the key
-/// contracted with `V`'s position, `V`'s depth to the output. The roles of `V`'s and the
-/// output's axes, and the slots that have a role.
-fn values_roles(axes: &[Slots], rank: usize) -> Option<(Roles, Roles, Vec<Slots>)> {
-    let at = |p: usize| single(axes, |s| s[0] == Some(p));
-    let (batch, head, key) = (at(0)?, at(1)?, at(rank - 1)?);
-    let query = if rank == 4 { Some(at(2)?) } else { None };
-    let depth = single(axes, |s| s[0].is_none() && s[1].is_some() && s[2].is_some())?;
-    if key[2].is_some() || query.is_some_and(|q| q[1].is_some()) {
-        return None;
-    }
-    let v = Roles {
-        batch: batch[1]?,
-        head: head[1]?,
-        position: Some(key[1]?),
-        depth: depth[1]?,
-    };
-    let out = Roles {
-        batch: batch[2]?,
-        head: head[2]?,
-        position: query.and_then(|q| q[2]),
-        depth: depth[2]?,
-    };
-    if query.is_some() && out.position.is_none() {
-        return None;
-    }
-    Some((
-        v,
-        out,
-        [batch, head, key, depth].into_iter().chain(query).collect(),
-    ))
+    let with_roles = [batch, head, key, depth].into_iter().chain(query).collect();
+    Some((query_roles, key_roles, with_roles))
 }
 
 #[cfg(test)]
@@ -487,19 +480,22 @@ mod tests {
         depth: 3,
     };
 
-    /// `BiasAttention` with every tensor in `[batch, head, position, depth]` order, alone as
-    /// a model over the four inputs.
-    fn run_alone(
-        scale: f32,
-        inputs: [(&[usize], &[f32]); 4],
-    ) -> TractResult<(Vec<usize>, Vec<f32>)> {
-        let op = BiasAttention {
+    /// `BiasAttention` with every tensor in `[batch, head, position, depth]` order.
+    fn plain_op(scale: f32) -> BiasAttention {
+        BiasAttention {
             scale,
             q: PLAIN,
             k: PLAIN,
             v: PLAIN,
             out: PLAIN,
-        };
+        }
+    }
+
+    /// `op` alone as a model over the four inputs.
+    fn run_alone(
+        op: BiasAttention,
+        inputs: [(&[usize], &[f32]); 4],
+    ) -> TractResult<(Vec<usize>, Vec<f32>)> {
         let mut model = TypedModel::default();
         let mut sources = tvec![];
         for (name, (shape, _)) in ["q", "k", "bias", "v"].iter().zip(&inputs) {
@@ -523,7 +519,7 @@ mod tests {
         let (q, k, v) = (values(4, 1), values(6, 2), values(3, 3));
         let bias = [0.0f32, -1.0, 0.5, 1.0, 0.0, f32::NEG_INFINITY];
         let (shape, got) = run_alone(
-            0.5,
+            plain_op(0.5),
             [
                 (&[1, 1, 2, 2], &q),
                 (&[1, 1, 3, 2], &k),
@@ -552,7 +548,7 @@ mod tests {
         // V has 4 keys where K has 3 (the model's facts are the inputs' shapes, so the
         // operator itself must refuse them).
         let err = run_alone(
-            1.0,
+            plain_op(1.0),
             [
                 (&[1, 1, 2, 2], &[0.0; 4]),
                 (&[1, 1, 3, 2], &[0.0; 6]),
@@ -562,6 +558,21 @@ mod tests {
         )
         .unwrap_err();
         assert!(format!("{err:?}").contains("do not fit"), "{err:?}");
+        // Two roles on one axis would make offsets run past the tensor: refused.
+        let mut twice = plain_op(1.0);
+        twice.q.head = twice.q.batch;
+        let zeros = [0.0f32; 6];
+        let err = run_alone(
+            twice,
+            [
+                (&[1, 1, 2, 2], &zeros[..4]),
+                (&[1, 1, 3, 2], &zeros),
+                (&[1, 1, 2, 3], &zeros),
+                (&[1, 1, 3, 1], &zeros[..3]),
+            ],
+        )
+        .unwrap_err();
+        assert!(format!("{err:?}").contains("roles"), "{err:?}");
     }
 
     #[test]

@@ -37,6 +37,9 @@ impl EvalOp for BiasSoftmax {
 
     fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
         let (x, bias) = args_2!(inputs);
+        if x.rank() == 0 {
+            bail!("BiasSoftmax: scalar scores have no axis to normalise");
+        }
         let bias = full_bias(&bias, x.shape())
             .map_err(|e| format_err!("BiasSoftmax: scores {:?}: {e}", x.shape()))?;
         let row = x.shape()[x.rank() - 1];
