@@ -5,9 +5,9 @@
 //! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
 //! the attention bias added inside the softmax ([`bias_softmax`]) and that softmax run with
 //! the products around it, one head at a time ([`attention`]), layer norms with vector sums
-//! ([`layer_norm`]). Each pass is checked
-//! against tract's own graph in its unit tests. [`run_items`] feeds variable-length items at
-//! their real length, batched by similar length and run in parallel with rayon.
+//! ([`layer_norm`]). Each pass is checked against tract's own graph in its unit tests.
+//! [`run_items`] feeds variable-length items at their real length, batched by similar length
+//! and run in parallel with rayon.
 
 pub mod attention;
 pub mod bench;
