@@ -108,15 +108,6 @@ impl Op for BiasAttention {
     op_as_typed_op!();
 }
 
-/// A tensor's row-major strides, in elements.
-fn strides(shape: &[usize]) -> TVec<usize> {
-    let mut strides: TVec<usize> = tvec![1; shape.len()];
-    for d in (0..shape.len().saturating_sub(1)).rev() {
-        strides[d] = strides[d + 1] * shape[d + 1];
-    }
-    strides
-}
-
 impl EvalOp for BiasAttention {
     op_out_of_plan!();
 
@@ -162,10 +153,14 @@ impl EvalOp for BiasAttention {
         out_shape[self.out.depth] = v_depth;
         // Tract tensors, not `Vec`s: tract's kernels take aligned buffers, and its reductions
         // sum in an order that depends on where a buffer starts (so on malloc, run to run).
+        // tract's strides (row-major, in elements; never negative for a plain tensor).
+        let strides =
+            |t: &Tensor| -> TVec<usize> { t.strides().iter().map(|&s| s as usize).collect() };
+        let (q_st, k_st, v_st) = (strides(&q), strides(&k), strides(&v));
         let mut output = Tensor::zero::<f32>(&out_shape)?;
+        let o_st = strides(&output);
         let mut plain_out = output.try_as_plain_ram_mut()?;
         let out = plain_out.as_slice_mut::<f32>()?;
-        let (q_st, k_st, v_st, o_st) = (strides(qs), strides(ks), strides(vs), strides(&out_shape));
         let (qp, kp, vp) = (
             q.try_as_plain_ram()?,
             k.try_as_plain_ram()?,
