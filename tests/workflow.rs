@@ -76,6 +76,7 @@ fn the_main_job_runs_both_passes_and_writes_the_report() {
         "TrigReport: 8700 events read",
         "### masses\n\n| process |",
         "### diagonal",
+        "### d_vs_resolved\n\n| hh4b_efficiency |",
         "### wp_scan\n\noptimum: d > ",
         "### roc\n\nbackground kept at equal signal yields",
         "background_jetfree",
@@ -88,6 +89,27 @@ fn the_main_job_runs_both_passes_and_writes_the_report() {
             report.contains(needle),
             "'{needle}' missing from the report:\n{report}"
         );
+    }
+    // D against the resolved score at equal hh4b efficiency: each threshold keeps its target
+    // share of the hh4b events (to one event), and never more QCD events than there are.
+    let csv = std::fs::read_to_string(out.join("correct/queries/d_vs_resolved.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |row: &[&str], name: &str| -> Option<f64> {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        row[k].parse().ok()
+    };
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    for row in &rows {
+        let target = column(row, "hh4b_efficiency").unwrap();
+        let kept = column(row, "hh4b_kept_by_d").unwrap();
+        assert!((kept - target).abs() < 0.01, "{csv}");
+        let qcd = column(row, "qcd_events").unwrap();
+        assert!(qcd > 0.0 && column(row, "qcd_kept_by_d").unwrap() <= qcd, "{csv}");
+        if let Some(kept) = column(row, "hh4b_kept_by_resolved") {
+            assert!((kept - target).abs() < 0.01, "{csv}");
+        }
     }
     // Every plot the report links exists.
     for link in report.split("](").skip(1) {
