@@ -27,7 +27,12 @@ done <<'LIST'
 train_h1h2  h1h2  130000 101
 train_qcd   qcd   400000 102
 train_ttbar ttbar 16000  103
+train_h1h2_2  h1h2  260000 104
+train_qcd_2   qcd   400000 105
+train_ttbar_2 ttbar 16000  106
 test_h1h2   h1h2  20000  201
 test_qcd    qcd   80000  202
 test_ttbar  ttbar 4000   203
+test_hh4b   hh4b  20000  204
+test_zz4b   zz4b  20000  205
 LIST

@@ -8,7 +8,7 @@ training/export_part.py, and measures it with onnxruntime on the test files.
 
 Stages (all run by default; `--stages export,eval` redoes the later ones):
 - train: weaver's own training loop (`weaver.train.main`) with training/part_toy_net.py and
-  models/part_toy_data_config.yaml on the train_{h1h2,qcd,ttbar}.parquet files of --data
+  models/part_toy_data_config.yaml on the train_{h1h2,qcd,ttbar}*.parquet files of --data
   (made by training/make_part_data.sh); 10% of them validate, the best epoch is kept.
 - export: the best weights into `ParticleTransformer(for_inference=True)` (softmax output),
   `torch.onnx.export` with opset 14, the legacy exporter, inputs pf_features [N, 19, n_pf],
@@ -36,12 +36,13 @@ NETWORK = HERE / "part_toy_net.py"
 N_MASS = 136
 
 
-def one_thread():
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("MKL_NUM_THREADS", "1")
+def set_threads(n):
+    os.environ.setdefault("OMP_NUM_THREADS", str(n))
+    os.environ.setdefault("MKL_NUM_THREADS", str(n))
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", str(n))
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(n)
     try:
         torch.set_num_interop_threads(1)
     except RuntimeError:
@@ -57,13 +58,37 @@ def seed_all(seed):
     torch.manual_seed(seed)
 
 
+def class_counts(args):
+    """Training events per class (138), labelled by the data config's own expressions."""
+    import glob
+
+    import awkward as ak
+    import numpy as np
+    import pyarrow.parquet as pq
+    import yaml
+
+    new_variables = yaml.safe_load(open(DATA_CONFIG))["new_variables"]
+    steps = ["gen_higgs1_cell", "gen_higgs2_cell", "gen_higgs_cell_lo", "gen_higgs_cell_hi", "gen_higgs_masses_label"]
+    counts = np.zeros(N_MASS + 2, dtype=np.int64)
+    for f in sorted(glob.glob(f"{args.data}/train_*.parquet")):
+        t = pq.read_table(f, columns=["gen_higgs1_mass", "gen_higgs2_mass", "process_index"])
+        env = dict(np=np, ak=ak, **{c: ak.Array(t[c].to_numpy()) for c in t.column_names})
+        for k in steps:
+            env[k] = eval(new_variables[k], env)
+        counts += np.bincount(ak.to_numpy(env[steps[-1]]).astype(np.int64), minlength=N_MASS + 2)
+    return counts.tolist()
+
+
 def train(args, work):
     from weaver import train as wtrain
+
+    counts_file = work / "class_counts.json"
+    counts_file.write_text(json.dumps(class_counts(args)))
 
     # weaver may write files next to its data config: give it a private copy.
     cfg = work / "data_config.yaml"
     shutil.copy(DATA_CONFIG, cfg)
-    files = [f"{p}:{args.data}/train_{p}.parquet" for p in ("h1h2", "qcd", "ttbar")]
+    files = [f"{p}:{args.data}/train_{p}*.parquet" for p in ("h1h2", "qcd", "ttbar")]
     argv = [
         "weaver",
         "--data-train", *files,
@@ -81,7 +106,12 @@ def train(args, work):
         "--lr-scheduler", "flat+decay",
         "--num-epochs", str(args.epochs),
         "--samples-per-epoch", str(args.samples_per_epoch),
+        "--samples-per-epoch-val", str(args.samples_per_epoch_val),
         "--log-file", str(work / "train.log"),
+        "--network-option", "mass_sigma", str(args.mass_sigma),
+        "--network-option", "mass_regression", str(args.mass_regression),
+        "--network-option", "max_class_weight", str(args.max_class_weight),
+        *(["--network-option", "class_counts_file", repr(str(counts_file))] if args.flat_prior else []),
     ]
     if args.demo:
         argv.append("--demo")
@@ -118,13 +148,29 @@ def export(work, out):
     return n_params
 
 
-def test_arrays(args):
-    """The test files through weaver's pipeline: model inputs, labels, observers."""
+# (lo, hi) cells of the 136 mass classes (models/part_toy_data_config.yaml)
+CELLS = [(i, j) for i in range(16) for j in range(i, 16)]
+
+
+def mass_estimates(scores):
+    """Per event (m_lo, m_hi) from the 136 mass-class scores: the max-bin cell centres, and the
+    score-weighted means of the cell centres."""
+    import numpy as np
+
+    centre = lambda c: 45.0 + 10.0 * np.asarray(c, float)
+    lo, hi = centre([c[0] for c in CELLS]), centre([c[1] for c in CELLS])
+    k = scores[:, :N_MASS].argmax(axis=1)
+    w = scores[:, :N_MASS] / scores[:, :N_MASS].sum(axis=1, keepdims=True)
+    return lo[k], hi[k], w @ lo, w @ hi
+
+
+def test_arrays(args, procs=("h1h2", "qcd", "ttbar")):
+    """The test files of `procs` through weaver's pipeline: model inputs, labels, observers."""
     import numpy as np
     from weaver.utils.dataset import SimpleIterDataset
 
     out = {}
-    for proc in ("h1h2", "qcd", "ttbar"):
+    for proc in procs:
         ds = SimpleIterDataset(
             {proc: [f"{args.data}/test_{proc}.parquet"]},
             str(DATA_CONFIG),
@@ -210,20 +256,28 @@ def evaluate(args, work, out):
     group = np.where(labels < N_MASS, 0, labels - N_MASS + 1)
     pgroup = np.where(pred < N_MASS, 0, pred - N_MASS + 1)
     # neighbouring cells: predicted (lo, hi) within one cell of the truth in both
-    cells = [(i, j) for i in range(16) for j in range(i, 16)]
     near = np.array([
-        l < N_MASS and q < N_MASS and abs(cells[l][0] - cells[q][0]) <= 1 and abs(cells[l][1] - cells[q][1]) <= 1
+        l < N_MASS and q < N_MASS and abs(CELLS[l][0] - CELLS[q][0]) <= 1 and abs(CELLS[l][1] - CELLS[q][1]) <= 1
         for l, q in zip(labels, pred)
     ])
-    # the max-bin (m_lo, m_hi) among the 136 mass classes against the gen masses (h1h2)
-    centre = lambda c: 45.0 + 10.0 * np.asarray(c, float)
-    kbest = scores[:, :N_MASS].argmax(axis=1)
-    lo_hat = centre([cells[k][0] for k in kbest])
-    hi_hat = centre([cells[k][1] for k in kbest])
+    lo_hat, hi_hat, lo_mean, hi_mean = mass_estimates(scores)
     gm = np.stack([data["h1h2"][2]["gen_higgs1_mass"], data["h1h2"][2]["gen_higgs2_mass"]], 1)
     gm = np.concatenate([gm, np.zeros((n_events - len(gm), 2))])
     lo_true, hi_true = gm.min(axis=1), gm.max(axis=1)
+    # where the toy hh4b (125, 125) and zz4b (91, 91) events land, as the analysis sees them
+    peaks = {}
+    for proc, (X, _, _) in test_arrays(args, ("hh4b", "zz4b")).items():
+        ps = np.concatenate([sess.run(["softmax"], {k: X[k][i:i + 256] for k in names})[0]
+                            for i in range(0, len(X["pf_mask"]), 256)])
+        for name, v in zip(("maxbin_mlo", "maxbin_mhi", "mean_mlo", "mean_mhi"), mass_estimates(ps)):
+            peaks[f"{proc}_{name}_median_gev"] = float(np.median(v))
+        peaks[f"{proc}_events"] = len(ps)
     m = {
+        **peaks,
+        "mean_mlo_corr": float(np.corrcoef(lo_mean[sig], lo_true[sig])[0, 1]),
+        "mean_mhi_corr": float(np.corrcoef(hi_mean[sig], hi_true[sig])[0, 1]),
+        "mean_mlo_mean_abs_dev_gev": float(np.abs(lo_mean[sig] - lo_true[sig]).mean()),
+        "mean_mhi_mean_abs_dev_gev": float(np.abs(hi_mean[sig] - hi_true[sig]).mean()),
         "maxbin_mlo_corr": float(np.corrcoef(lo_hat[sig], lo_true[sig])[0, 1]),
         "maxbin_mhi_corr": float(np.corrcoef(hi_hat[sig], hi_true[sig])[0, 1]),
         "maxbin_mlo_mean_abs_dev_gev": float(np.abs(lo_hat[sig] - lo_true[sig]).mean()),
@@ -254,15 +308,24 @@ def main():
     ap.add_argument("--data", default="/tmp/hh4b-train/part")
     ap.add_argument("--work", default=None)
     ap.add_argument("--out", default=None)
-    ap.add_argument("--epochs", type=int, default=3)
+    ap.add_argument("--epochs", type=int, default=4)
     ap.add_argument("--samples-per-epoch", type=int, default=16000)
+    ap.add_argument("--samples-per-epoch-val", type=int, default=4000)
     ap.add_argument("--batch-size", type=int, default=64)
     ap.add_argument("--lr", type=float, default=2e-3)
+    ap.add_argument("--mass-sigma", type=float, default=1.0,
+                    help="spread the mass-class targets over neighbouring cells with a Gaussian of this many cells (0: one-hot)")
+    ap.add_argument("--mass-regression", type=float, default=0.2,
+                    help="weight of the pull of the mean predicted mass cell towards the gen cell (0: none)")
+    ap.add_argument("--no-flat-prior", dest="flat_prior", action="store_false",
+                    help="do not weigh the mass classes to a flat prior (see part_toy_net.flat_prior_weights)")
+    ap.add_argument("--max-class-weight", type=float, default=20.0)
+    ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--max-test", type=int, default=0, help="at most this many test events per process (0 = all)")
     ap.add_argument("--stages", default="train,export,eval")
     ap.add_argument("--demo", action="store_true", help="weaver --demo (a quick smoke run)")
     args = ap.parse_args()
-    one_thread()
+    set_threads(args.threads)
     work = Path(args.work or f"/tmp/hh4b-train/part_seed{args.seed}")
     work.mkdir(parents=True, exist_ok=True)
     out = Path(args.out or REPO / "models" / f"part_toy_seed{args.seed}.onnx").resolve()
@@ -270,7 +333,10 @@ def main():
     metrics_file = work / "metrics.json"
     metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else {}
     metrics.update(seed=args.seed, epochs=args.epochs, samples_per_epoch=args.samples_per_epoch,
-                   batch_size=args.batch_size, start_lr=args.lr)
+                   batch_size=args.batch_size, start_lr=args.lr, mass_sigma=args.mass_sigma,
+                   mass_regression=args.mass_regression, flat_prior=args.flat_prior,
+                   max_class_weight=args.max_class_weight,
+                   threads=args.threads)
     if "train" in stages:
         metrics["train_seconds"] = train(args, work)
     if "export" in stages:
