@@ -106,7 +106,10 @@ fn the_main_job_runs_both_passes_and_writes_the_report() {
         let kept = column(row, "hh4b_kept_by_d").unwrap();
         assert!((kept - target).abs() < 0.01, "{csv}");
         let qcd = column(row, "qcd_events").unwrap();
-        assert!(qcd > 0.0 && column(row, "qcd_kept_by_d").unwrap() <= qcd, "{csv}");
+        assert!(
+            qcd > 0.0 && column(row, "qcd_kept_by_d").unwrap() <= qcd,
+            "{csv}"
+        );
         if let Some(kept) = column(row, "hh4b_kept_by_resolved") {
             assert!((kept - target).abs() < 0.01, "{csv}");
         }
