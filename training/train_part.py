@@ -148,17 +148,16 @@ def export(work, out):
     return n_params
 
 
-# (lo, hi) cells of the 136 mass classes (models/part_toy_data_config.yaml)
-CELLS = [(i, j) for i in range(16) for j in range(i, 16)]
-
-
 def mass_estimates(scores):
     """Per event (m_lo, m_hi) from the 136 mass-class scores: the max-bin cell centres, and the
     score-weighted means of the cell centres."""
     import numpy as np
 
+    sys.path.insert(0, str(HERE))
+    from part_toy_net import MASS_CELLS
+
     centre = lambda c: 45.0 + 10.0 * np.asarray(c, float)
-    lo, hi = centre([c[0] for c in CELLS]), centre([c[1] for c in CELLS])
+    lo, hi = centre([c[0] for c in MASS_CELLS]), centre([c[1] for c in MASS_CELLS])
     k = scores[:, :N_MASS].argmax(axis=1)
     w = scores[:, :N_MASS] / scores[:, :N_MASS].sum(axis=1, keepdims=True)
     return lo[k], hi[k], w @ lo, w @ hi
@@ -256,8 +255,11 @@ def evaluate(args, work, out):
     group = np.where(labels < N_MASS, 0, labels - N_MASS + 1)
     pgroup = np.where(pred < N_MASS, 0, pred - N_MASS + 1)
     # neighbouring cells: predicted (lo, hi) within one cell of the truth in both
+    from part_toy_net import MASS_CELLS  # load_inference_model put training/ on the path
+
     near = np.array([
-        l < N_MASS and q < N_MASS and abs(CELLS[l][0] - CELLS[q][0]) <= 1 and abs(CELLS[l][1] - CELLS[q][1]) <= 1
+        l < N_MASS and q < N_MASS
+        and abs(MASS_CELLS[l][0] - MASS_CELLS[q][0]) <= 1 and abs(MASS_CELLS[l][1] - MASS_CELLS[q][1]) <= 1
         for l, q in zip(labels, pred)
     ])
     lo_hat, hi_hat, lo_mean, hi_mean = mass_estimates(scores)
