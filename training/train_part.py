@@ -59,7 +59,8 @@ def seed_all(seed):
 
 
 def class_counts(args):
-    """Training events per class (138), labelled by the data config's own expressions."""
+    """Events per class (138) in the training files (their validation share included), labelled
+    by the data config's own expressions: what `part_toy_net.flat_prior_weights` flattens."""
     import glob
 
     import awkward as ak
