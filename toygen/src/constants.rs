@@ -73,6 +73,14 @@ pub const QCD_MAX_EXTRA: u32 = 3;
 /// Extra QCD partons have pT up to this fraction of the leading parton's pT.
 pub const QCD_EXTRA_PT_FRACTION: f64 = 0.8;
 
+// ---- parton-level HT of the generator-level filter (`Generator::parton_ht`) ----
+
+/// Smallest parton pT counted (GeV): the 4j trigger's jets are above 30 GeV.
+pub const PARTON_HT_PT_MIN: f64 = 20.0;
+/// Largest parton |eta| counted: the trigger's jets are within 2.5, and a jet can land up to
+/// its radius 0.4 away from its parton.
+pub const PARTON_HT_ABS_ETA_MAX: f64 = 3.0;
+
 // ---- Extra radiation (all processes) ----
 
 /// Mean number of initial-state radiation partons in resonant processes (Poisson).

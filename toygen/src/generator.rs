@@ -6,6 +6,7 @@ use arrow_schema::SchemaRef;
 
 use crate::ToyError;
 use crate::columns::{BatchBuilder, schema};
+use crate::constants::{PARTON_HT_ABS_ETA_MAX, PARTON_HT_PT_MIN};
 use crate::decays::{Buffers, decay_unstable};
 use crate::event::Event;
 use crate::fragmentation::hadronize;
@@ -50,15 +51,49 @@ impl Generator {
             .checked_add(n as u64)
             .filter(|end| i64::try_from(*end).is_ok())
             .ok_or_else(range_error)?;
+        self.generate_numbered(first_event..end, n)
+    }
+
+    /// The events of the given numbers, in that order: the same events as `generate_batch`
+    /// gives for them (what a generator-level filter keeps of a range).
+    pub fn generate_events(&self, numbers: &[u64]) -> Result<RecordBatch, ToyError> {
+        if let Some(&first_event) = numbers.iter().find(|&&e| i64::try_from(e).is_err()) {
+            return Err(ToyError::EventRange { first_event, n: 1 });
+        }
+        self.generate_numbered(numbers.iter().copied(), numbers.len())
+    }
+
+    /// `n` events of the given numbers, each of which fits in i64.
+    fn generate_numbered(
+        &self,
+        numbers: impl Iterator<Item = u64>,
+        n: usize,
+    ) -> Result<RecordBatch, ToyError> {
         let mut builder = BatchBuilder::new(self.process, n);
         let mut event = Event::default();
         let mut buffers = Buffers::default();
-        for number in first_event..end {
+        for number in numbers {
             self.fill_event(number, &mut event, &mut buffers);
-            // `end` fits in i64, so every event number does.
             builder.push(number as i64, &event)?;
         }
         builder.finish()
+    }
+
+    /// The parton-level HT of event `number`: the scalar pT sum of its partons (hard process,
+    /// extra radiation and gluon splittings, before fragmentation) with pT above
+    /// `PARTON_HT_PT_MIN` and |eta| below `PARTON_HT_ABS_ETA_MAX`. It costs the hard process
+    /// alone, a few per cent of a full event, which is what makes it a cheap generator-level
+    /// filter (as the HT-binned or filtered multijet samples of real analyses).
+    pub fn parton_ht(&self, number: u64) -> f64 {
+        let mut rng = EventRng::new(self.seed, self.process.index(), number);
+        let mut event = Event::default();
+        hard::generate(self.process, &mut rng, &mut event);
+        event
+            .partons
+            .iter()
+            .filter(|q| q.p.pt() > PARTON_HT_PT_MIN && q.p.eta().abs() < PARTON_HT_ABS_ETA_MAX)
+            .map(|q| q.p.pt())
+            .sum()
     }
 
     /// Generates event `number` into `event`.

@@ -37,19 +37,43 @@ pub struct ToySourceParams {
 pub struct ToySample {
     /// Process name, as `process`.
     pub process: String,
-    /// Number of events of this process.
+    /// Number of events of this process, generated (before `min_parton_ht`).
     pub events: u64,
+    /// Generator-level filter (GeV): keep only the events whose parton-level HT (the scalar
+    /// pT sum of the partons with pT > 20 GeV and |eta| < 3, before fragmentation) is at
+    /// least this. It costs only the hard process for a rejected event, so a rare corner (the
+    /// multijet events that pass a four-jet trigger) gets many more events for the same time.
+    /// The `events` generated stay the sample's N_gen: the samples file weighs each kept event
+    /// by sigma L / N_gen. Event numbers keep their gaps; a job's event count is of the kept.
+    #[serde(default)]
+    pub min_parton_ht: Option<f64>,
 }
 
 fn default_seed() -> u64 {
     1
 }
 
-/// One process's stretch of events: a generator and the event numbers still to hand out.
+/// One process's stretch of events: a generator, the event numbers still to hand out and the
+/// generator-level filter.
 struct Stretch {
     generator: Arc<Generator>,
     next: u64,
     end: u64,
+    min_parton_ht: Option<f64>,
+}
+
+impl Stretch {
+    /// Up to `max_rows` of the next event numbers that pass the filter.
+    fn next_kept(&mut self, min_parton_ht: f64, max_rows: usize) -> Vec<u64> {
+        let mut kept = Vec::with_capacity(max_rows);
+        while kept.len() < max_rows && self.next < self.end {
+            if self.generator.parton_ht(self.next) >= min_parton_ht {
+                kept.push(self.next);
+            }
+            self.next += 1;
+        }
+        kept
+    }
 }
 
 /// Generates toy events, one process after the other.
@@ -57,7 +81,8 @@ pub struct ToySource {
     stretches: Vec<Stretch>,
     /// The stretch now being handed out.
     current: usize,
-    events: u64,
+    /// Events it will give, unless a sample is filtered.
+    events: Option<u64>,
 }
 
 /// Reads a process name, suggesting the nearest on a typo.
@@ -80,7 +105,11 @@ impl Configurable for ToySource {
 
     fn build(p: ToySourceParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let samples = match (p.process, p.events, p.samples.is_empty()) {
-            (Some(process), Some(events), true) => vec![ToySample { process, events }],
+            (Some(process), Some(events), true) => vec![ToySample {
+                process,
+                events,
+                min_parton_ht: None,
+            }],
             (None, None, false) => p.samples,
             _ => {
                 return Err(ModuleError::batch(
@@ -107,18 +136,34 @@ impl Configurable for ToySource {
                 .ok_or_else(|| {
                     ModuleError::batch("first_event + events does not fit a 64-bit event number")
                 })?;
+            if let Some(ht) = s.min_parton_ht.filter(|ht| !(ht.is_finite() && *ht >= 0.0)) {
+                return Err(ModuleError::batch(format!(
+                    "sample '{}': min_parton_ht = {ht} must be a finite number of GeV, at least 0",
+                    s.process
+                )));
+            }
             stretches.push(Stretch {
                 generator: Arc::new(Generator::new(process, p.seed)),
                 next: p.first_event,
                 end,
+                min_parton_ht: s.min_parton_ht,
             });
         }
+        // A filtered sample's kept events are known only once generated.
+        let events = samples
+            .iter()
+            .map(|s| s.min_parton_ht.is_none().then_some(s.events))
+            .sum();
         Ok(ToySource {
             stretches,
             current: 0,
-            events: samples.iter().map(|s| s.events).sum(),
+            events,
         })
     }
+}
+
+fn toy_error(e: hh4b_toygen::ToyError) -> ModuleError {
+    ModuleError::batch(e.to_string())
 }
 
 impl Source for ToySource {
@@ -127,12 +172,23 @@ impl Source for ToySource {
     }
 
     fn total_events(&self) -> Option<u64> {
-        Some(self.events)
+        self.events
     }
 
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
         // A batch never spans two processes.
         while let Some(stretch) = self.stretches.get_mut(self.current) {
+            if let Some(min_parton_ht) = stretch.min_parton_ht {
+                let kept = stretch.next_kept(min_parton_ht, max_rows);
+                if kept.is_empty() {
+                    self.current += 1;
+                    continue;
+                }
+                let generator = stretch.generator.clone();
+                return Ok(Some(PendingBatch::deferred(kept.len(), move || {
+                    generator.generate_events(&kept).map_err(toy_error)
+                })));
+            }
             let rows = (stretch.end - stretch.next).min(max_rows as u64) as usize;
             if rows == 0 {
                 self.current += 1;
@@ -141,9 +197,7 @@ impl Source for ToySource {
             let (generator, first) = (stretch.generator.clone(), stretch.next);
             stretch.next += rows as u64;
             return Ok(Some(PendingBatch::deferred(rows, move || {
-                generator
-                    .generate_batch(first, rows)
-                    .map_err(|e| ModuleError::batch(e.to_string()))
+                generator.generate_batch(first, rows).map_err(toy_error)
             })));
         }
         Ok(None)
@@ -210,6 +264,63 @@ mod tests {
         let (a, b) = (last(alone), last(among));
         assert_eq!(a.num_rows(), 3);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_filtered_sample_keeps_exactly_the_events_above_the_parton_ht() {
+        let all = batches("process = 'qcd'\nevents = 400\nseed = 3", 64);
+        assert_eq!(all.iter().map(|b| b.2).sum::<usize>(), 400);
+        let generator = Generator::new(Process::Qcd, 3);
+        let expect: Vec<u64> = (0..400)
+            .filter(|&e| generator.parton_ht(e) >= 250.0)
+            .collect();
+        assert!(
+            !expect.is_empty() && expect.len() < 200,
+            "the filter keeps some, not most: {}",
+            expect.len()
+        );
+        let mut source: ToySource = configure(
+            "seed = 3\nsamples = [{ process = 'qcd', events = 400, min_parton_ht = 250.0 }, { process = 'hh4b', events = 2 }]",
+        )
+        .unwrap();
+        assert_eq!(
+            source.total_events(),
+            None,
+            "kept events are known only at the end"
+        );
+        let (mut kept, mut hh4b) = (Vec::new(), 0);
+        while let Some(pending) = source.next_batch(16).unwrap() {
+            let b = pending.materialize().unwrap();
+            let event = b
+                .column_by_name("event")
+                .unwrap()
+                .as_primitive::<Int64Type>();
+            if b.column_by_name("process")
+                .unwrap()
+                .as_string::<i32>()
+                .value(0)
+                == "qcd"
+            {
+                kept.extend(event.values().iter().map(|&e| e as u64));
+            } else {
+                hh4b += b.num_rows();
+            }
+        }
+        assert_eq!(kept, expect);
+        assert_eq!(hh4b, 2, "the next sample follows");
+        // a kept event is the same event as unfiltered
+        let one = generator.generate_batch(expect[0], 1).unwrap();
+        assert_eq!(generator.generate_events(&expect[..1]).unwrap(), one);
+    }
+
+    #[test]
+    fn a_filter_threshold_must_be_a_number_of_gev() {
+        for bad in ["-1.0", "nan", "inf"] {
+            let e = refused::<ToySource>(&format!(
+                "samples = [{{ process = 'qcd', events = 1, min_parton_ht = {bad} }}]"
+            ));
+            assert!(e[0].contains("sample 'qcd': min_parton_ht"), "{e:?}");
+        }
     }
 
     #[test]
