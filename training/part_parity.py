@@ -8,10 +8,13 @@ the three inputs as flat channel-major lists (`[C, len]`) and the output probabi
 
     .venv/bin/python training/part_parity.py modules/tests/fixtures/part/part_tiny.onnx \
         --out modules/tests/fixtures/part/reference.json
+    .venv/bin/python training/part_parity.py models/part_toy_seed1.onnx \
+        --out modules/tests/fixtures/part/reference_toy_seed1.json
 """
 
 import argparse
 import json
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +58,8 @@ def main() -> None:
         events.append(record)
     out = {
         "model": Path(args.model).name,
+        # the Rust test of a committed model checks that the model is still this one
+        "model_crc32": zlib.crc32(Path(args.model).read_bytes()),
         "onnxruntime": ort.__version__,
         "events": events,
     }
