@@ -75,6 +75,7 @@ fn the_main_job_runs_both_passes_and_writes_the_report() {
         "## Pass 2: `correct`",
         "TrigReport: 8700 events read",
         "### masses\n\n| process |",
+        "### peaks\n\n| process | events | peak_m1 | peak_m2 |",
         "### diagonal",
         "### d_vs_resolved\n\n| hh4b_efficiency |",
         "### wp_scan\n\noptimum: d > ",
@@ -100,7 +101,7 @@ fn the_main_job_runs_both_passes_and_writes_the_report() {
         row[k].parse().ok()
     };
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 3, "{csv}");
+    assert_eq!(rows.len(), 7, "{csv}");
     for row in &rows {
         let target = column(row, "hh4b_efficiency").unwrap();
         let kept = column(row, "hh4b_kept_by_d").unwrap();
