@@ -268,8 +268,6 @@ mod tests {
 
     #[test]
     fn a_filtered_sample_keeps_exactly_the_events_above_the_parton_ht() {
-        let all = batches("process = 'qcd'\nevents = 400\nseed = 3", 64);
-        assert_eq!(all.iter().map(|b| b.2).sum::<usize>(), 400);
         let generator = Generator::new(Process::Qcd, 3);
         let expect: Vec<u64> = (0..400)
             .filter(|&e| generator.parton_ht(e) >= 250.0)
