@@ -1,12 +1,11 @@
 //! The same events give the same results whatever the thread count and batch size: the ParT
 //! chain (jets, SophonAK4, the trigger, event features, a three-model ensemble) and the
-//! resolved baseline, compared value by value.
+//! resolved baseline, compared byte for byte.
 //!
-//! The thread count changes nothing, to the bit: batches are cut by the source and each is
-//! processed whole. The batch size decides which jets and events share an inference call,
-//! and tract's kernels round differently for different batch shapes, so scores may differ
-//! in their last bits (relative 1e-6 seen); everything else, the selected events included,
-//! is identical.
+//! The thread count changes nothing because batches are cut by the source and each is
+//! processed whole. The batch size decides which jets and events share an inference call; the
+//! runner pads every item to a length of its own, so an item's scores do not depend on its
+//! company (modules/tests/batch_invariance.rs) and the batch size changes nothing either.
 
 mod common;
 
@@ -49,24 +48,6 @@ fn ntuple_csv(
     String::from_utf8(o.stdout).unwrap()
 }
 
-/// Splits CSV text into rows of fields.
-fn rows(csv: &str) -> Vec<Vec<&str>> {
-    csv.lines().map(|l| l.split(',').collect()).collect()
-}
-
-/// Equal fields, or both numbers within a relative 1e-5 (list cells split on their commas).
-fn close(a: &str, b: &str) -> bool {
-    let number = |s: &str| {
-        s.trim_matches(|c| matches!(c, '"' | '[' | ']' | ' '))
-            .parse::<f64>()
-    };
-    a == b
-        || match (number(a), number(b)) {
-            (Ok(x), Ok(y)) => (x - y).abs() <= 1e-5 * x.abs().max(y.abs()).max(1e-3),
-            _ => false,
-        }
-}
-
 fn same_for_every_thread_count_and_batch_size(config: &str, file: &str, events: u32) {
     shared("models/sophonak4.onnx");
     let dir = tempfile::tempdir().unwrap();
@@ -76,26 +57,11 @@ fn same_for_every_thread_count_and_batch_size(config: &str, file: &str, events: 
     };
     let reference = run(1, 64);
     assert!(reference.lines().count() > 5, "{reference}");
-    for threads in [2, 8] {
+    for (threads, batch) in [(2, 64), (8, 64), (2, 7), (2, 4096)] {
         assert!(
-            run(threads, 64) == reference,
-            "{config}: {threads} threads differ from 1"
+            run(threads, batch) == reference,
+            "{config}: {threads} threads and batch size {batch} differ from 1 thread and 64"
         );
-    }
-    for batch in [7, 4096] {
-        let got = run(2, batch);
-        let (a, b) = (rows(&reference), rows(&got));
-        assert_eq!(
-            a.len(),
-            b.len(),
-            "{config}: batch {batch} selects other events"
-        );
-        for (ra, rb) in a.iter().zip(&b) {
-            assert!(
-                ra.len() == rb.len() && ra.iter().zip(rb).all(|(x, y)| close(x, y)),
-                "{config}: batch {batch}:\n{ra:?}\n{rb:?}"
-            );
-        }
     }
 }
 

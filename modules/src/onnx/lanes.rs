@@ -4,7 +4,9 @@
 //! compiler may not reorder float additions; sixteen running lanes let it issue vector
 //! instructions on any x86-64 (SSE2 upwards) without `unsafe` or per-CPU builds. The order of
 //! the additions depends only on the row's length, never on where it starts in memory, so the
-//! results are the same run to run.
+//! results are the same run to run. Element i always goes to lane i mod 16, so a row lengthened
+//! by padded keys (exact zeros in a sum, −∞ in a maximum) gives the same bits: an item's scores
+//! do not depend on the batch it is padded into (modules/tests/batch_invariance.rs).
 
 /// Independent partial results per row: enough to fill two AVX or four SSE registers.
 const LANES: usize = 16;

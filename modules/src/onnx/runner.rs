@@ -4,7 +4,9 @@
 //! Why: ParT's cost grows with the square of the particle count, so feeding each item at
 //! its real length instead of the model's maximum saves most of the time, and sorting by
 //! length keeps the padding inside a batch small. The batches depend only on the items and
-//! the batch size, never on the thread count, so the results are identical for 1 or N threads.
+//! the batch size, never on the thread count; and the zero padding changes no bit of an item's
+//! scores (the kernels' sums take padded keys as exact zeros, `lanes.rs`), so an item gives the
+//! same scores alone or in any batch (`tests/batch_invariance.rs`).
 
 use super::model::{OnnxError, OnnxModel};
 use rayon::prelude::*;
