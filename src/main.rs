@@ -32,7 +32,8 @@ enum Command {
     Run {
         /// The job config (TOML).
         config: PathBuf,
-        /// Worker threads (overrides process.threads; 0 = one per core).
+        /// The job's cores: threads for the framework and every module (overrides
+        /// process.threads; 0 = the cores this process may use).
         #[arg(long)]
         threads: Option<usize>,
         /// Stop after this many events (overrides process.max_events).

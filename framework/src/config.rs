@@ -26,7 +26,9 @@ pub enum OnError {
 pub struct ProcessConfig {
     /// Name of the job; the default output directory is `out/<name>`.
     pub name: String,
-    /// Worker threads; 0 means one per core.
+    /// The job's cores: worker threads shared by the framework and every module's parallel
+    /// loop; 0 means the cores this process may use (affinity, cgroup quota,
+    /// `SLURM_CPUS_PER_TASK`).
     #[serde(default = "default_threads")]
     pub threads: usize,
     /// Events per batch read from the source.

@@ -1,7 +1,8 @@
 //! The streaming executor.
 //!
-//! A reader thread asks the source for batches and hands them to a bounded channel; N worker
-//! threads decode and process batches; the calling thread receives the processed batches,
+//! A reader thread asks the source for batches and hands them to a bounded channel; each batch
+//! is decoded and processed by a job on the job's thread pool (`threads` cores, shared with
+//! the modules' own parallel loops); the calling thread receives the processed batches,
 //! puts them back in input order, writes outputs and merges accumulators and counters.
 //! A fixed number of batches is in flight at any time, so memory does not grow with the
 //! input, and everything order-dependent happens in input order, so the outputs are the same
@@ -19,7 +20,7 @@ use crate::module::{PendingBatch, Source};
 use crate::report::{TimeReport, TrigReport};
 use batch::{BatchRun, Processed};
 use collect::Collector;
-use crossbeam_channel::{Receiver, Sender, bounded, unbounded};
+use crossbeam_channel::{Receiver, Sender, bounded, select, unbounded};
 use stats::Timing;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -58,6 +59,13 @@ struct Work {
 
 type Done = (u64, Result<Processed, FrameworkError>);
 
+/// What the in-order stage hears next: a batch to start (`None`: the reader is done), or a
+/// finished batch (`None`: every job and the reader are done).
+enum Message {
+    Start(Option<Work>),
+    Finished(Option<Done>),
+}
+
 /// Runs a job to the end; on failure, outputs are removed and the first error is returned.
 pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError> {
     let Job {
@@ -68,11 +76,14 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
         ..
     } = job;
     let threads = match schedule.process.threads {
-        0 => std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1),
+        0 => available_cores(),
         n => n,
     };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("hh4b-worker-{i}"))
+        .build()
+        .map_err(|e| FrameworkError::Io(format!("cannot start {threads} worker threads: {e}")))?;
     std::fs::create_dir_all(&out_dir).map_err(|e| {
         FrameworkError::Io(format!(
             "cannot create output directory {}: {e}",
@@ -102,7 +113,7 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     let result = stream(
         &schedule,
         source,
-        threads,
+        &pool,
         &mut collector,
         &mut outputs,
         &progress,
@@ -125,7 +136,8 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
             files.extend(written);
         }
     }
-    files.extend(collector.finish_analyzers(&schedule)?);
+    // The end of the job's own parallel loops run on the job's cores too.
+    files.extend(pool.install(|| collector.finish_analyzers(&schedule))?);
     let (trig, time) = collector.reports(&schedule, wall, threads);
     if options.no_report_files {
         return Ok(RunSummary { trig, time, files });
@@ -144,16 +156,23 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     Ok(RunSummary { trig, time, files })
 }
 
-/// The event loop: reader, workers and the in-order stage.
+/// The event loop: a reader thread, one pool job per batch, and the in-order stage on the
+/// calling thread.
+///
+/// The pool is the job's cores: each batch is processed by a job on it, and a module's own
+/// parallel loop (`par_iter` in jet clustering, inference, the mass fits) runs on the same
+/// threads, so `threads = 1` means one core, not one worker plus every core of the machine.
+/// Jobs are per batch, never long-running loops, so a pool thread that waits inside a
+/// module's parallel loop may safely take up another batch meanwhile.
 fn stream(
     schedule: &Schedule,
     source: Box<dyn Source>,
-    threads: usize,
+    pool: &rayon::ThreadPool,
     collector: &mut Collector,
     outputs: &mut [Box<dyn crate::module::Output>],
     progress: &crate::progress::Progress,
 ) -> Result<(), FrameworkError> {
-    let in_flight = 2 * threads + 2;
+    let in_flight = 2 * pool.current_num_threads() + 2;
     let cancel = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let (work_tx, work_rx) = bounded::<Work>(in_flight);
@@ -165,42 +184,46 @@ fn stream(
         let reader_done = done_tx.clone();
         let cancel = &cancel;
         scope.spawn(move || read(schedule, source, work_tx, token_rx, reader_done, cancel));
-        for _ in 0..threads {
-            let rx = work_rx.clone();
-            let tx = done_tx.clone();
-            scope.spawn(move || {
-                for work in rx {
-                    let index = work.index;
-                    let result = process(schedule, work);
-                    if tx.send((index, result)).is_err() {
-                        break;
+        let outcome = pool.in_place_scope(|jobs| {
+            // While the reader is open, batches to start and finished batches arrive together;
+            // once it is done (its channel closes), the last job's sender closes `done`.
+            let mut done_tx = Some(done_tx);
+            let mut waiting: BTreeMap<u64, Result<Processed, FrameworkError>> = BTreeMap::new();
+            let mut next = 0u64;
+            loop {
+                let message = match done_tx {
+                    Some(_) => select! {
+                        recv(work_rx) -> item => Message::Start(item.ok()),
+                        recv(done_rx) -> done => Message::Finished(done.ok()),
+                    },
+                    None => Message::Finished(done_rx.recv().ok()),
+                };
+                match (message, &done_tx) {
+                    (Message::Start(Some(item)), Some(tx)) => {
+                        let tx = tx.clone();
+                        jobs.spawn(move |_| {
+                            let index = item.index;
+                            let _ = tx.send((index, process(schedule, item)));
+                        });
                     }
-                }
-            });
-        }
-        drop(work_rx);
-        drop(done_tx);
-        let mut waiting: BTreeMap<u64, Result<Processed, FrameworkError>> = BTreeMap::new();
-        let mut next = 0u64;
-        let mut outcome = Ok(());
-        'receive: for (index, result) in done_rx.iter() {
-            waiting.insert(index, result);
-            while let Some(result) = waiting.remove(&next) {
-                next += 1;
-                let _ = token_tx.send(());
-                let absorbed = result.and_then(|p| collector.absorb(schedule, p, outputs));
-                match absorbed {
-                    Ok(events) => progress.advance(events),
-                    Err(e) => {
-                        outcome = Err(e);
-                        break 'receive;
+                    (Message::Start(_), _) => done_tx = None,
+                    (Message::Finished(None), _) => return Ok(()),
+                    (Message::Finished(Some((index, result))), _) => {
+                        waiting.insert(index, result);
+                        while let Some(result) = waiting.remove(&next) {
+                            next += 1;
+                            let _ = token_tx.send(());
+                            let events =
+                                result.and_then(|p| collector.absorb(schedule, p, outputs))?;
+                            progress.advance(events);
+                        }
                     }
                 }
             }
-        }
+        });
+        // On an error the reader stops at its next batch; jobs in flight finish unheard.
         cancel.store(true, Ordering::Relaxed);
         drop(token_tx);
-        drop(done_rx);
         outcome
     })
 }
@@ -270,7 +293,18 @@ fn read(
     }
 }
 
-/// A worker's share: decode the batch, check it, run the paths.
+/// The cores this process may use: its CPU affinity and cgroup quota
+/// (`available_parallelism`), and at most `SLURM_CPUS_PER_TASK` inside a Slurm job.
+pub fn available_cores() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let slurm = std::env::var("SLURM_CPUS_PER_TASK")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0);
+    slurm.map_or(cores, |n| n.min(cores))
+}
+
+/// A batch's job: decode the batch, check it, run the paths.
 fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError> {
     let source_error = |e: ModuleError| FrameworkError::Source {
         type_name: schedule.source_label.clone(),

@@ -9,7 +9,7 @@ use arrow::array::{Array, ArrayRef, BooleanArray, Float64Array, Int64Array, Reco
 use arrow::datatypes::{DataType, Field, Float64Type, Int64Type, Schema, SchemaRef};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex};
 
 static CALLS: Mutex<Option<HashMap<String, (u64, u64)>>> = Mutex::new(None);
@@ -142,6 +142,60 @@ impl Producer for Scale {
     }
 }
 
+/// Per tag: the threads that ran `PoolProbe`'s parallel loop, and the pool sizes it saw.
+static POOL_SEEN: Mutex<Option<HashMap<String, (HashSet<String>, HashSet<usize>)>>> =
+    Mutex::new(None);
+
+#[derive(Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+struct PoolProbeParams {
+    /// Key under which the threads are recorded.
+    tag: String,
+}
+
+/// A producer with its own parallel loop, as the jet producer, the ONNX runner and the mass
+/// fits have: records which threads ran it.
+struct PoolProbe {
+    tag: String,
+}
+
+impl Configurable for PoolProbe {
+    const TYPE: &'static str = "PoolProbe";
+    const SUMMARY: &'static str = "test producer with a rayon loop";
+    type Params = PoolProbeParams;
+    fn build(p: PoolProbeParams, _: &BuildContext) -> Result<Self, ModuleError> {
+        Ok(PoolProbe { tag: p.tag })
+    }
+}
+
+impl Producer for PoolProbe {
+    fn consumes(&self) -> Vec<ColumnSpec> {
+        vec![ColumnSpec::exact("x", DataType::Float64)]
+    }
+    fn produces(&self) -> Vec<ProductSpec> {
+        vec![ProductSpec::new("y", DataType::Float64)]
+    }
+    fn produce(&self, events: &EventBatch) -> Result<Vec<ArrayRef>, ModuleError> {
+        use rayon::prelude::*;
+        let x = events.primitive::<Float64Type>("x")?;
+        let (names, y): (Vec<String>, Vec<f64>) = x
+            .par_iter()
+            .map(|v| {
+                let name = std::thread::current().name().unwrap_or("?").to_string();
+                (name, v.sin())
+            })
+            .unzip();
+        let mut seen = POOL_SEEN.lock().unwrap();
+        let entry = seen
+            .get_or_insert_with(HashMap::new)
+            .entry(self.tag.clone())
+            .or_default();
+        entry.0.extend(names);
+        entry.1.insert(rayon::current_num_threads());
+        Ok(vec![Arc::new(Float64Array::from(y))])
+    }
+}
+
 #[derive(Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct AboveParams {
@@ -235,6 +289,7 @@ fn registry() -> Registry {
     let mut r = Registry::new();
     r.add_source::<Counting>();
     r.add_producer::<Scale>();
+    r.add_producer::<PoolProbe>();
     r.add_filter::<Above>();
     r.add_output::<Capture>();
     r
@@ -423,4 +478,37 @@ fn outputs_are_the_same_for_any_thread_count() {
     }
     assert_eq!(results[0], results[1]);
     assert_eq!(results[0].iter().map(|b| b.num_rows()).sum::<usize>(), 949);
+}
+
+/// `threads` is the job's cores: a module's own parallel loop runs on the job's pool of that
+/// many threads, never on rayon's global pool (one thread per core of the machine).
+#[test]
+fn modules_parallel_loops_run_on_the_jobs_threads() {
+    for threads in [1, 2] {
+        let tag = format!("pool{threads}");
+        let text = format!(
+            "[process]\nname = 't'\nbatch_size = 50\nthreads = {threads}\n\
+             [source]\ntype = 'Counting'\nevents = 2000\n\
+             [modules.probe]\ntype = 'PoolProbe'\ntag = '{tag}'\n\
+             [paths]\np = ['probe']\n"
+        );
+        let options = RunOptions {
+            no_report_files: true,
+            ..Default::default()
+        };
+        run(build(&text).unwrap(), &options).unwrap();
+        let seen = POOL_SEEN
+            .lock()
+            .unwrap()
+            .as_mut()
+            .unwrap()
+            .remove(&tag)
+            .unwrap();
+        let (names, sizes) = seen;
+        assert_eq!(sizes, HashSet::from([threads]), "{names:?}");
+        assert!(
+            names.iter().all(|n| n.starts_with("hh4b-worker-")) && names.len() <= threads,
+            "{names:?}"
+        );
+    }
 }
