@@ -62,10 +62,17 @@ pub fn execute(args: BtagWpArgs) -> Result<()> {
     for o in &set {
         apply_override(&mut doc, o).map_err(|m| anyhow::anyhow!("-s {o}: {m}"))?;
     }
-    let config = Config::from_table(doc)?;
-    let out = args
-        .out
-        .unwrap_or_else(|| Path::new("out").join(&config.process.name));
+    let mut config = Config::from_table(doc)?;
+    // The built-in config is configs/btag_wp.toml of the repository the binary was built
+    // from: its paths are relative to that file, the command line's to the working directory.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/btag_wp.toml");
+    config.anchors =
+        hh4b_framework::anchors::Anchors::of_file(&file, set.iter().map(String::as_str));
+    let out = hh4b_framework::anchors::absolute(
+        &args
+            .out
+            .unwrap_or_else(|| Path::new("out").join(&config.process.name)),
+    );
     crate::run_job(config, out.clone(), true, false)?;
     let table = out.join("btag_wp.txt");
     let text = std::fs::read_to_string(&table)

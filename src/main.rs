@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use hh4b_framework::anchors::{absolute, shown};
 use hh4b_framework::executor::{RunOptions, RunSummary, run};
 use hh4b_framework::report::Table;
 use hh4b_framework::workflow::is_workflow;
@@ -160,7 +161,8 @@ fn execute(command: Command) -> Result<()> {
             }
             let origin = config.display().to_string();
             let config = Config::load(&config, &set)?;
-            let out = out.unwrap_or_else(|| Path::new("out").join(&config.process.name));
+            // Made absolute once, here (docs/ARCHITECTURE.md, "Relative paths").
+            let out = absolute(&out.unwrap_or_else(|| Path::new("out").join(&config.process.name)));
             run_pass(config, &origin, &out, quiet).map(|_| ())
         }
         Command::Validate { config: path, set } if is_workflow(&path) => {
@@ -169,7 +171,11 @@ fn execute(command: Command) -> Result<()> {
         Command::Validate { config: path, set } => {
             let config = Config::load(&path, &set)?;
             yields_cli::analysis_section(&config, &path.display().to_string())?;
-            let job = Job::build(config, &hh4b_modules::registry(), PathBuf::from("out"))?;
+            let job = Job::build(
+                config,
+                &hh4b_modules::registry(),
+                absolute(Path::new("out")),
+            )?;
             print_warnings(&job.warnings);
             println!("{}: OK", path.display());
             Ok(())
@@ -256,7 +262,7 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<R
         println!("{}", summary.time.render());
     }
     for f in &summary.files {
-        println!("wrote {}", f.display());
+        println!("wrote {}", shown(f).display());
     }
     Ok(summary)
 }
@@ -279,7 +285,7 @@ fn generate(process: &str, events: u64, seed: u64, output: &Path, threads: usize
         quote(process),
         quote(&file)
     );
-    run_job(Config::from_toml_str(&text)?, dir.to_path_buf(), true, true)?;
+    run_job(Config::from_toml_str(&text)?, absolute(dir), true, true)?;
     println!("wrote {events} {process} events to {}", output.display());
     Ok(())
 }

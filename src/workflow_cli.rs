@@ -3,17 +3,20 @@
 
 use crate::workflow_report::{PassOutcome, write_report};
 use anyhow::Result;
+use hh4b_framework::anchors::{absolute, shown};
 use hh4b_framework::workflow::{Pass, Workflow};
 use hh4b_framework::{ConfigError, FrameworkError, Job};
 use std::path::{Path, PathBuf};
 
-/// The default output directory of a workflow: `out/<name>`.
+/// The output directory of a workflow, absolute: `--out`, else `out/<name>` in the working
+/// directory (docs/ARCHITECTURE.md, "Relative paths").
 fn output_dir(path: &Path, out: Option<PathBuf>) -> Result<PathBuf> {
-    match out {
-        Some(out) => Ok(out),
+    let out = match out {
+        Some(out) => out,
         // The name is in the header; reading the passes needs the directory first.
-        None => Ok(Path::new("out").join(Workflow::name_of(path)?)),
-    }
+        None => Path::new("out").join(Workflow::name_of(path)?),
+    };
+    Ok(absolute(&out))
 }
 
 /// Runs every pass, stopping at the first that fails, then writes the report.
@@ -29,7 +32,7 @@ pub fn run(path: &Path, out: Option<PathBuf>, overrides: &[String], quiet: bool)
             workflow.passes.len(),
             pass.name(),
             pass.file.display(),
-            dir.display()
+            shown(&dir).display()
         );
         let origin = pass.file.display().to_string();
         let (summary, results) = crate::run_pass(pass.config.clone(), &origin, &dir, quiet)
@@ -47,7 +50,7 @@ pub fn run(path: &Path, out: Option<PathBuf>, overrides: &[String], quiet: bool)
         &path.display().to_string(),
         &outcomes,
     )?;
-    println!("report: {}", report.display());
+    println!("report: {}", shown(&report).display());
     Ok(())
 }
 

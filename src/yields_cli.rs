@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hh4b_framework::Config;
+use hh4b_framework::anchors::{Anchors, absolute};
 use hh4b_yields::queries::NamedResult;
 use hh4b_yields::{
     AnalysisQueries, Catalog, Format, LooseWindow, SampleSet, ScanRequest, Strategy,
@@ -28,9 +29,13 @@ pub struct Inputs {
 }
 
 impl Inputs {
-    fn catalog(&self) -> Result<(Catalog, Option<SampleSet>)> {
-        if self.inputs.is_empty() && self.samples.is_none() {
-            bail!("nothing to query: give ntuple files or --samples FILE");
+    /// The catalog of the inputs; `config_has_tables`: an analysis config registers its own
+    /// samples and tables afterwards, so no input here is fine.
+    fn catalog(&self, config_has_tables: bool) -> Result<(Catalog, Option<SampleSet>)> {
+        if self.inputs.is_empty() && self.samples.is_none() && !config_has_tables {
+            bail!(
+                "nothing to query: give ntuple files, --samples FILE or --config CFG --query NAME"
+            );
         }
         let mut catalog = Catalog::new(self.threads)?;
         let set = match &self.samples {
@@ -131,7 +136,7 @@ pub struct RocArgs {
 
 /// Runs `hh4b yields`.
 pub fn yields(args: YieldsArgs) -> Result<()> {
-    let (mut catalog, _) = args.inputs.catalog()?;
+    let (mut catalog, _) = args.inputs.catalog(args.query.is_some())?;
     let (name, sql) = match (&args.sql, &args.sql_file, &args.query) {
         (Some(sql), _, _) => ("--sql".to_string(), sql.clone()),
         (_, Some(file), _) => (
@@ -163,16 +168,17 @@ fn named_query(
     let Some(toml::Value::Table(section)) = doc.get("analysis") else {
         bail!("{}: no [analysis] section", path.display());
     };
-    let analysis = AnalysisQueries::from_table(section)
+    let analysis = AnalysisQueries::from_table(section, &Anchors::of_file(path, []))
         .map_err(|e| anyhow::anyhow!("{} [analysis]: {}", path.display(), e.join("; ")))?;
-    let out = doc
+    let name = doc
         .get("process")
         .and_then(|p| p.get("name"))
         .and_then(|n| n.as_str())
-        .map(|n| Path::new("out").join(n).display().to_string())
-        .unwrap_or_else(|| "out".into());
+        .unwrap_or_default();
+    let out_dir = absolute(&Path::new("out").join(name));
+    let out = out_dir.display().to_string();
     if let Some(samples) = &analysis.samples {
-        catalog.register_samples(&SampleSet::from_path(samples)?)?;
+        catalog.register_samples(&SampleSet::from_path(samples)?.in_job(&out_dir))?;
     }
     for (table, pattern) in &analysis.tables {
         catalog.register_files(table, &[pattern.replace("{out}", &out)])?;
@@ -190,7 +196,7 @@ fn named_query(
 
 /// Runs `hh4b wp-scan`.
 pub fn wp_scan(args: WpScanArgs) -> Result<()> {
-    let (catalog, _) = args.inputs.catalog()?;
+    let (catalog, _) = args.inputs.catalog(false)?;
     let request = ScanRequest {
         table: args.from,
         score: args.score,
@@ -233,7 +239,7 @@ pub fn wp_scan(args: WpScanArgs) -> Result<()> {
 
 /// Runs `hh4b roc`.
 pub fn roc(args: RocArgs) -> Result<()> {
-    let (catalog, set) = args.inputs.catalog()?;
+    let (catalog, set) = args.inputs.catalog(false)?;
     let curves = roc_curves(&catalog, &args.strategies)?;
     for c in &curves {
         let loosest = &c.points[0];
@@ -256,7 +262,7 @@ pub fn analysis_section(config: &Config, origin: &str) -> Result<Option<Analysis
         .analysis
         .as_ref()
         .map(|section| {
-            AnalysisQueries::from_table(section)
+            AnalysisQueries::from_table(section, &config.anchors)
                 .map_err(|e| anyhow::anyhow!("{origin} [analysis]: {}", e.join("; ")))
         })
         .transpose()

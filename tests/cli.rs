@@ -219,6 +219,8 @@ fn describe_lists_types_and_documents_parameters() {
 // ntuple's own jets (fixtures of hh4b-rootio, rootio/scripts/make_fixtures.py).
 
 const UPROOT: &str = "rootio/tests/data/ntuple_uproot.root";
+/// The repository root: a config file written elsewhere names its inputs from there.
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 #[test]
 fn inspect_shows_columns_types_entries_and_first_events_of_root_and_parquet() {
@@ -297,7 +299,7 @@ fn sources_rename_and_cast_columns_checked_before_the_first_event() {
     let good = mapped_config(
         dir.path(),
         &format!(
-            "type = 'RootSource'\nfiles = ['{UPROOT}']\nrename = {{ n = 'npart', ht = 'HT' }}\ncast = {{ n = 'int64', ht = 'float64' }}"
+            "type = 'RootSource'\nfiles = ['{ROOT}/{UPROOT}']\nrename = {{ n = 'npart', ht = 'HT' }}\ncast = {{ n = 'int64', ht = 'float64' }}"
         ),
     );
     let o = hh4b(&[
@@ -316,7 +318,7 @@ fn sources_rename_and_cast_columns_checked_before_the_first_event() {
     let bad = mapped_config(
         dir.path(),
         &format!(
-            "type = 'ParquetSource'\nfiles = ['rootio/tests/data/ntuple.parquet']\nrename = {{ n = 'npar', ht = 'HT' }}\ncast = {{ ht = 'float' }}"
+            "type = 'ParquetSource'\nfiles = ['{ROOT}/rootio/tests/data/ntuple.parquet']\nrename = {{ n = 'npar', ht = 'HT' }}\ncast = {{ ht = 'float' }}"
         ),
     );
     let o = hh4b(&["validate", &bad]);

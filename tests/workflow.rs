@@ -4,25 +4,8 @@
 
 mod common;
 
-use common::{hh4b, text};
+use common::{JETFREE_SMALL, RepositoryCopy, hh4b, hh4b_in, text};
 use std::path::Path;
-
-/// Pass 1's samples for the tests: enough of each process that every strategy has signal and
-/// background.
-const SMALL: &str = "infer:source.samples=[{process='hh4b', events=1500}, \
-                     {process='zz4b', events=300}, {process='zh4b', events=300}, \
-                     {process='qcd', events=6000}, {process='ttbar', events=600}]";
-
-/// Pass 2's jet-free region for the tests (working-point scan and ROC), four times the paper's
-/// ellipse on each axis: the toy ParT models barely resolve the masses yet (issue 9), so on
-/// these small samples the paper's (15, 10) GeV ellipse holds one or two events, and whether
-/// one is signal and one background turned on the last bits of the scores. The plumbing under
-/// test is the same.
-const WIDE_REGION: [&str; 2] = [
-    "correct:analysis.wp_scan.region='in_ellipse(m1, m2, 125, 125, 60, 40)'",
-    "correct:analysis.roc.strategies.jetfree='SELECT d AS score, weight, is_signal FROM events \
-     WHERE jetfree AND in_ellipse(m1, m2, 125, 125, 60, 40)'",
-];
 
 fn run_workflow(out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
@@ -31,28 +14,54 @@ fn run_workflow(out: &Path, extra: &[&str]) -> std::process::Output {
         "--quiet",
         "--out",
         out.to_str().unwrap(),
-        "-s",
-        SMALL,
-        "-s",
-        WIDE_REGION[0],
-        "-s",
-        WIDE_REGION[1],
     ];
+    args.extend(JETFREE_SMALL);
     args.extend(extra);
     hh4b(&args)
 }
 
+/// The README's first command as written (`hh4b run configs/jetfree.toml`, no `--out`), from
+/// the root of a copy of the repository, made small with `-s` only.
 #[test]
-fn the_main_job_runs_both_passes_and_writes_the_report() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("jetfree");
-    let o = run_workflow(&out, &[]);
+fn the_readme_command_as_written_runs_both_passes_and_writes_out_jetfree_report_md() {
+    let copy = RepositoryCopy::new();
+    let mut args = vec!["run", "configs/jetfree.toml"];
+    args.extend(JETFREE_SMALL);
+    let o = hh4b_in(&copy.root(), &args);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
-    assert!(
-        t.contains(&format!("report: {}", out.join("report.md").display())),
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        stdout.lines().last(),
+        Some("report: out/jetfree/report.md"),
         "{t}"
     );
+    check_main_job_outputs(&copy.root().join("out/jetfree"), &t);
+    // Nothing was written beside the configs (the relative {out} of issue 21 landed there).
+    for stray in ["configs/out", "configs/jetfree/out"] {
+        assert!(!copy.root().join(stray).exists(), "{stray} written: {t}");
+    }
+}
+
+/// The same from another directory with the config's absolute path: the inputs are found
+/// relative to the config files, the outputs land in `out/jetfree` where the user stands.
+#[test]
+fn the_main_job_run_from_another_directory_reads_its_files_and_writes_where_it_is_run() {
+    let copy = RepositoryCopy::new();
+    let config = copy.root().join("configs/jetfree.toml");
+    let mut args = vec!["run", config.to_str().unwrap(), "--quiet"];
+    args.extend(JETFREE_SMALL);
+    let o = hh4b_in(&copy.elsewhere(), &args);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("report: out/jetfree/report.md"), "{t}");
+    check_main_job_outputs(&copy.elsewhere().join("out/jetfree"), &t);
+    assert!(!copy.root().join("out").exists(), "{t}");
+}
+
+/// The files, report sections and plots of a run of the main job into `out` (`t`: what it
+/// printed).
+fn check_main_job_outputs(out: &Path, t: &str) {
     for file in [
         "infer/ntuple.parquet",
         "infer/correction.json",

@@ -4,6 +4,7 @@
 //! This file only reads the text into typed pieces and applies `-s key.path=value`
 //! overrides; [`crate::job`] checks that the pieces fit together.
 
+use crate::anchors::Anchors;
 use crate::error::{ConfigError, FrameworkError, did_you_mean};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -164,6 +165,8 @@ pub struct Config {
     /// `[analysis]`, which the framework does not read: the application's end-of-job steps
     /// (the named SQL queries of `hh4b run`).
     pub analysis: Option<toml::Table>,
+    /// Where its relative input paths point ([`crate::anchors`]).
+    pub anchors: Anchors,
 }
 
 const SECTIONS: [&str; 6] = [
@@ -180,7 +183,9 @@ impl Config {
         for o in overrides {
             apply_override(&mut doc, o).map_err(|m| config_error(&format!("-s {o}"), m))?;
         }
-        Config::from_table(doc)
+        let mut config = Config::from_table(doc)?;
+        config.anchors = Anchors::of_file(path, overrides.iter().map(String::as_str));
+        Ok(config)
     }
 
     /// Reads a config from TOML text.
@@ -194,7 +199,8 @@ impl Config {
         Config::from_table(doc)
     }
 
-    /// Reads a config from a parsed TOML document, reporting every problem at once.
+    /// Reads a config from a parsed TOML document, reporting every problem at once. Its
+    /// relative paths are relative to the working directory until `anchors` is set.
     pub fn from_table(mut doc: toml::Table) -> Result<Config, FrameworkError> {
         let mut errors = Vec::new();
         for key in doc.keys() {
@@ -268,6 +274,7 @@ impl Config {
                 paths,
                 endpaths,
                 analysis,
+                anchors: Anchors::working(),
             }),
             _ => Err(FrameworkError::Config(errors)),
         }

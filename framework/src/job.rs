@@ -104,6 +104,7 @@ impl Job {
         out_dir: PathBuf,
     ) -> Result<Job, FrameworkError> {
         let mut errors: Vec<ConfigError> = Vec::new();
+        let anchors = &config.anchors;
         let ctx = |label: &str| BuildContext {
             label: label.to_string(),
             out_dir: out_dir.clone(),
@@ -137,7 +138,10 @@ impl Job {
                 ));
                 None
             }
-            Some(t) => match t.build(&source_config.params, &ctx("source")) {
+            Some(t) => match t.build(
+                &anchors.resolve_table("source", &source_config.params, &t.path_params()),
+                &ctx("source"),
+            ) {
                 Ok(Built::Source(s)) => MappedSource::wrap(s, &source_keys)
                     .map_err(|msgs| {
                         errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)))
@@ -178,7 +182,9 @@ impl Job {
                     }
                 }
             }
-            match t.build(&m.params, &ctx(&m.label)) {
+            let key = format!("modules.{}", m.label);
+            let params = anchors.resolve_table(&key, &m.params, &t.path_params());
+            match t.build(&params, &ctx(&m.label)) {
                 Ok(built) => defined.push(Defined {
                     config: m,
                     kind: t.kind,

@@ -6,6 +6,7 @@
 //! the first event; [`executor::run`] streams Arrow record batches from the source through
 //! the paths and end paths and ends with a [`report::TrigReport`] and [`report::TimeReport`].
 
+pub mod anchors;
 pub mod atomic_file;
 pub mod batch;
 pub mod column;

@@ -66,6 +66,21 @@ pub fn keys(schema: &Schema) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// The keys a parameter schema marks as input paths ([`crate::anchors::PATH_MARK`]).
+pub fn path_keys(schema: &Schema) -> Vec<String> {
+    schema
+        .as_value()
+        .get("properties")
+        .and_then(Value::as_object)
+        .map(|p| {
+            p.iter()
+                .filter(|(_, prop)| prop.get(crate::anchors::PATH_MARK) == Some(&Value::Bool(true)))
+                .map(|(k, _)| k.clone())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Reads parameters of type `T` from a config table.
 ///
 /// Returns every problem found: unknown keys (with suggestions), then type errors.
@@ -158,6 +173,10 @@ mod tests {
         /// Optional |eta| cut.
         #[serde(default)]
         eta_max: Option<f64>,
+        /// An input file.
+        #[serde(default)]
+        #[schemars(extend("x-path" = true))]
+        table: Option<String>,
     }
     fn default_pt() -> f64 {
         20.0
@@ -175,6 +194,11 @@ mod tests {
         assert!(!pt.required);
         let eta = docs.iter().find(|d| d.name == "eta_max").unwrap();
         assert_eq!(eta.type_desc, "number");
+    }
+
+    #[test]
+    fn input_paths_are_marked_in_the_schema() {
+        assert_eq!(path_keys(&schemars::schema_for!(P)), ["table"]);
     }
 
     #[test]

@@ -40,6 +40,12 @@ impl ModuleType {
         params::describe_schema(&(self.schema)())
     }
 
+    /// The parameters that are input paths (marked [`crate::anchors::PATH_MARK`] in the
+    /// schema), which the job builder resolves before the module sees them.
+    pub fn path_params(&self) -> Vec<String> {
+        params::path_keys(&(self.schema)())
+    }
+
     pub(crate) fn build(
         &self,
         table: &toml::Table,

@@ -13,6 +13,7 @@
 //! correction derived over all events in one pass is applied in the next: both are plain
 //! jobs, and the chain is in the config rather than in a shell script.
 
+use crate::anchors::{Anchors, absolute};
 use crate::config::{Config, apply_override, read_toml};
 use crate::error::{ConfigError, FrameworkError, did_you_mean};
 use std::path::{Path, PathBuf};
@@ -140,13 +141,14 @@ impl Workflow {
         header(path).map(|(name, _, _)| name)
     }
 
-    /// Reads the workflow at `path` and its passes, for output directory `out`.
+    /// Reads the workflow at `path` and its passes, for output directory `out` (made absolute
+    /// against the working directory, so `{workflow}` is absolute in every pass).
     ///
     /// An override `PASS:key.path=value` applies to pass `PASS` only, one without a prefix
     /// to every pass. Every problem of every pass is reported at once.
     pub fn load(path: &Path, out: &Path, overrides: &[String]) -> Result<Workflow, FrameworkError> {
         let (name, title, files) = header(path)?;
-        let dir = out.display().to_string();
+        let dir = absolute(out).display().to_string();
         let mut errors = Vec::new();
         let mut passes: Vec<Pass> = Vec::new();
         for file in files {
@@ -169,6 +171,7 @@ impl Workflow {
             let toml::Value::Table(mut doc) = doc_value else {
                 unreachable!("a table stays a table")
             };
+            let mut applied = Vec::new();
             for o in overrides {
                 let assignment = match o.split_once(':') {
                     Some((pass, rest)) if !pass.contains('=') => match pass == pass_name {
@@ -177,12 +180,16 @@ impl Workflow {
                     },
                     _ => o.as_str(),
                 };
-                if let Err(m) = apply_override(&mut doc, assignment) {
-                    errors.push(error(&format!("-s {o}"), m));
+                match apply_override(&mut doc, assignment) {
+                    Ok(()) => applied.push(assignment),
+                    Err(m) => errors.push(error(&format!("-s {o}"), m)),
                 }
             }
             match Config::from_table(doc) {
-                Ok(config) => passes.push(Pass { file, config }),
+                Ok(mut config) => {
+                    config.anchors = Anchors::of_file(&file, applied);
+                    passes.push(Pass { file, config })
+                }
                 Err(FrameworkError::Config(e)) => errors.extend(
                     e.into_iter()
                         .map(|e| error(&format!("{}: {}", file.display(), e.place), e.message)),
@@ -261,11 +268,21 @@ mod tests {
         assert_eq!((w.name.as_str(), w.title.as_str()), ("wf", "wf"));
         let names: Vec<&str> = w.passes.iter().map(Pass::name).collect();
         assert_eq!(names, ["first", "second"]);
+        // `{workflow}` is the output directory made absolute, so no later step re-anchors it.
         let files = &w.passes[1].config.source.params["files"];
+        let expected = crate::anchors::working_dir().join("out/wf/first/ntuple.parquet");
         assert_eq!(
             files.as_array().unwrap()[0].as_str(),
-            Some("out/wf/first/ntuple.parquet")
+            Some(expected.to_str().unwrap())
         );
+        // Each pass's paths are relative to its own file, the overrides to the working dir.
+        let anchors = &w.passes[1].config.anchors;
+        assert!(anchors.config_dir.ends_with("w"), "{anchors:?}");
+        assert_eq!(
+            anchors.overridden,
+            ["process.threads", "process.batch_size"]
+        );
+        assert_eq!(w.passes[0].config.anchors.overridden, ["process.threads"]);
         assert_eq!(
             w.passes
                 .iter()

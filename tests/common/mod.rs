@@ -8,11 +8,71 @@ use std::process::{Command, Output};
 
 /// Runs `hh4b` with `args` in the workspace root.
 pub fn hh4b(args: &[&str]) -> Output {
+    hh4b_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// Runs `hh4b` with `args` in `dir`, as a user standing there would.
+pub fn hh4b_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hh4b"))
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(dir)
         .output()
         .expect("hh4b runs")
+}
+
+/// A copy of the repository as a user's fresh clone has it, for runs that write where they
+/// are run: `<tmp>/hh4b` holds what the ready configs read (configs/, models/, the ROOT
+/// fixtures), and `<tmp>/shared` is ../shared, as beside the real clone.
+pub struct RepositoryCopy {
+    dir: tempfile::TempDir,
+}
+
+impl RepositoryCopy {
+    /// Copies the parts of the repository the configs read.
+    pub fn new() -> RepositoryCopy {
+        let dir = tempfile::tempdir().unwrap();
+        let from = Path::new(env!("CARGO_MANIFEST_DIR"));
+        for part in ["configs", "models", "rootio/tests/data"] {
+            copy_dir(&from.join(part), &dir.path().join("hh4b").join(part));
+        }
+        let shared = from.join("../shared");
+        assert!(
+            shared.is_dir(),
+            "../shared is needed by this test (CI has it)"
+        );
+        std::os::unix::fs::symlink(
+            std::fs::canonicalize(shared).unwrap(),
+            dir.path().join("shared"),
+        )
+        .unwrap();
+        RepositoryCopy { dir }
+    }
+
+    /// The copy's root, where the README's commands are run.
+    pub fn root(&self) -> PathBuf {
+        self.dir.path().join("hh4b")
+    }
+
+    /// A folder outside the copy, made on first use.
+    pub fn elsewhere(&self) -> PathBuf {
+        let p = self.dir.path().join("elsewhere");
+        std::fs::create_dir_all(&p).unwrap();
+        p
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        match entry.file_type().unwrap().is_dir() {
+            true => copy_dir(&entry.path(), &target),
+            false => {
+                std::fs::copy(entry.path(), target).unwrap();
+            }
+        }
+    }
 }
 
 /// Runs `hh4b run CONFIG --quiet --out OUT` (success or not).
@@ -65,3 +125,25 @@ pub fn run_config(config: &str, args: &[&str]) -> tempfile::TempDir {
     assert!(o.status.success(), "{}", text(&o));
     out
 }
+
+/// Pass 1's samples for the tests: enough of each process that every strategy has signal and
+/// background.
+const SMALL: &str = "infer:source.samples=[{process='hh4b', events=1500}, \
+                     {process='zz4b', events=300}, {process='zh4b', events=300}, \
+                     {process='qcd', events=6000}, {process='ttbar', events=600}]";
+
+/// Pass 2's jet-free region for the tests (working-point scan and ROC), four times the paper's
+/// ellipse on each axis: the toy ParT models barely resolve the masses yet (issue 9), so on
+/// these small samples the paper's (15, 10) GeV ellipse holds one or two events, and whether
+/// one is signal and one background turned on the last bits of the scores. The plumbing under
+/// test is the same.
+const WIDE_REGION: [&str; 2] = [
+    "correct:analysis.wp_scan.region='in_ellipse(m1, m2, 125, 125, 60, 40)'",
+    "correct:analysis.roc.strategies.jetfree='SELECT d AS score, weight, is_signal FROM events \
+     WHERE jetfree AND in_ellipse(m1, m2, 125, 125, 60, 40)'",
+];
+
+/// `configs/jetfree.toml` made small for the tests: `-s` arguments with [`SMALL`] and
+/// [`WIDE_REGION`]. The samples file's n_gen then no longer matches, which changes weights,
+/// not the plumbing.
+pub const JETFREE_SMALL: [&str; 6] = ["-s", SMALL, "-s", WIDE_REGION[0], "-s", WIDE_REGION[1]];

@@ -20,6 +20,7 @@ use crate::catalog::{Catalog, QueryResult};
 use crate::error::{Result, YieldsError};
 use crate::format::{Format, render};
 use crate::samples::SampleSet;
+use hh4b_framework::anchors::Anchors;
 use hh4b_framework::atomic_file::write_atomic;
 use std::path::{Path, PathBuf};
 
@@ -56,8 +57,12 @@ pub struct NamedResult {
 }
 
 impl AnalysisQueries {
-    /// Reads the section, reporting every problem at once.
-    pub fn from_table(table: &toml::Table) -> std::result::Result<AnalysisQueries, Vec<String>> {
+    /// Reads the section, reporting every problem at once; its relative paths (the samples
+    /// file, table patterns without `{out}`) are resolved by `anchors`.
+    pub fn from_table(
+        table: &toml::Table,
+        anchors: &Anchors,
+    ) -> std::result::Result<AnalysisQueries, Vec<String>> {
         let mut errors = Vec::new();
         for key in table.keys() {
             if !KEYS.contains(&key.as_str()) {
@@ -66,7 +71,9 @@ impl AnalysisQueries {
         }
         let samples = match table.get("samples") {
             None => None,
-            Some(toml::Value::String(s)) => Some(PathBuf::from(s)),
+            Some(toml::Value::String(s)) => {
+                Some(PathBuf::from(anchors.resolve("analysis.samples", s)))
+            }
             Some(_) => {
                 errors.push("samples must be a path".into());
                 None
@@ -106,7 +113,17 @@ impl AnalysisQueries {
         if let Some(Err(e)) = samples.as_deref().map(SampleSet::from_path) {
             errors.push(e.to_string());
         }
-        let tables = strings("tables", &mut errors);
+        // `{out}` stands for the job's output directory, which is absolute.
+        let tables: Vec<(String, String)> = strings("tables", &mut errors)
+            .into_iter()
+            .map(|(name, pattern)| match pattern.contains("{out}") {
+                true => (name, pattern),
+                false => {
+                    let resolved = anchors.resolve(&format!("analysis.tables.{name}"), &pattern);
+                    (name, resolved)
+                }
+            })
+            .collect();
         let queries = strings("queries", &mut errors);
         let wp_scan = table
             .get("wp_scan")
@@ -216,7 +233,9 @@ mod tests {
             "format = 'xml'\nsampels = 'x'\n[tables]\nbad-name = 'a'\n[queries]\nq = 1\n",
         )
         .unwrap();
-        let errors = AnalysisQueries::from_table(&t).unwrap_err().join("\n");
+        let errors = AnalysisQueries::from_table(&t, &Anchors::working())
+            .unwrap_err()
+            .join("\n");
         for needle in [
             "unknown format 'xml'",
             "unknown key 'sampels'",
@@ -230,7 +249,7 @@ mod tests {
     #[test]
     fn queries_keep_their_order() {
         let t: toml::Table = toml::from_str("[queries]\nz = 'SELECT 1'\na = 'SELECT 2'\n").unwrap();
-        let q = AnalysisQueries::from_table(&t).unwrap();
+        let q = AnalysisQueries::from_table(&t, &Anchors::working()).unwrap();
         assert_eq!(q.queries[0].0, "z");
         assert_eq!(q.format, Format::Table);
     }

@@ -56,8 +56,10 @@ fn default_batch_size() -> usize {
 pub struct SophonAK4Params {
     /// Label of the jet producer whose jets are tagged (e.g. `ak4`).
     pub jets: String,
-    /// The SophonAK4 ONNX file, relative to the working directory.
+    /// The SophonAK4 ONNX file (relative to the config file; the default, relative to the
+    /// working directory, is the published model in ../shared of the repository root).
     #[serde(default = "default_model")]
+    #[schemars(extend("x-path" = true))]
     pub model: PathBuf,
     /// At most this many constituents per jet, the hardest in pT (the published helper: 128).
     #[serde(default = "default_max_constituents")]

@@ -26,6 +26,7 @@ use std::sync::Arc;
 #[serde(deny_unknown_fields)]
 pub struct ParquetSourceParams {
     /// Input files or glob patterns, read in the order given (the matches of a glob sorted by name).
+    #[schemars(extend("x-path" = true))]
     pub files: Vec<String>,
     /// Columns to read; all when omitted.
     #[serde(default)]

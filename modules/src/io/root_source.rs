@@ -26,6 +26,7 @@ fn default_tree() -> String {
 #[serde(deny_unknown_fields)]
 pub struct RootSourceParams {
     /// Input files or glob patterns, read in the order given (the matches of a glob sorted by name).
+    #[schemars(extend("x-path" = true))]
     pub files: Vec<String>,
     /// The TTree read in every file (the paper's ntupler writes `tree`).
     #[serde(default = "default_tree")]

@@ -17,8 +17,9 @@ use std::sync::Arc;
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DiagonalCorrectionParams {
-    /// The correction JSON written by `DiagonalCorrectionDerive` (a path as given: relative
-    /// to the working directory, like input files).
+    /// The correction JSON written by `DiagonalCorrectionDerive` (an input file: relative to
+    /// the config file, or `{workflow}/PASS/correction.json` in a workflow).
+    #[schemars(extend("x-path" = true))]
     pub file: String,
     /// Event-tagger score D of each event (the same kind of D the correction was derived with).
     pub d: String,

@@ -48,8 +48,10 @@ fn default_batch_size() -> usize {
 #[serde(deny_unknown_fields)]
 pub struct ParTClassifierParams {
     /// The ONNX files of the ensemble (one or more), all fed by the one data config.
+    #[schemars(extend("x-path" = true))]
     pub models: Vec<PathBuf>,
     /// The weaver data config (YAML) that defines the model inputs.
+    #[schemars(extend("x-path" = true))]
     pub data_config: PathBuf,
     /// Label of an `EventFeatures` producer: the event sums and relative particle variables
     /// are read from its products instead of input columns of the same names.
