@@ -4,11 +4,14 @@
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
+use hh4b_framework::report::Table;
 use hh4b_plot::{Axis, LineChart, Marker, Series, line_chart};
+use hh4b_stats::uncertainty::UncertaintyStudy;
 use hh4b_stats::{
     CountingLikelihood, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel, YieldTable,
     asimov_significance_rel, scan_kl,
 };
+use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
 /// The statistics subcommands.
@@ -52,7 +55,35 @@ pub enum StatsCommand {
         /// PNG of −2Δln L against κλ: this scan and one per scheme of the yields file.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Take the signal and background uncertainties from this uncertainty study (as
+        /// `hh4b stats uncertainty` computes them) unless --sig-unc / --bkg-unc are given.
+        #[arg(long, conflicts_with = "scheme")]
+        study: Option<PathBuf>,
     },
+    /// The ZZ-based uncertainty study: toys of ZZ + QCD on the mass plane, one yield fit per
+    /// toy; prints the relative spreads of the ZZ and QCD yields (docs/STATISTICS.md).
+    Uncertainty(UncertaintyArgs),
+}
+
+/// Arguments of `hh4b stats uncertainty`.
+#[derive(clap::Args)]
+pub struct UncertaintyArgs {
+    /// The study file (see configs/uncertainty_paper.toml).
+    #[arg(long)]
+    study: PathBuf,
+    /// Number of toys (default: the file's).
+    #[arg(long)]
+    toys: Option<usize>,
+    /// Seed of the toys (default: the file's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Threads for the toys (0 = the cores this process may use); the result is the same for
+    /// any number.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs a statistics subcommand.
@@ -75,8 +106,16 @@ pub fn execute(command: StatsCommand) -> Result<()> {
             high,
             points,
             plot,
+            study,
         } => {
             let table = YieldTable::from_path(&yields)?;
+            let (sig_unc, bkg_unc) = match &study {
+                Some(path) => {
+                    let (s, b) = study_uncertainties(path)?;
+                    (sig_unc.or(Some(s)), bkg_unc.or(Some(b)))
+                }
+                None => (sig_unc, bkg_unc),
+            };
             let base = match &scheme {
                 Some(name) => match table.scheme(name) {
                     Some(s) => s.clone(),
@@ -135,7 +174,85 @@ pub fn execute(command: StatsCommand) -> Result<()> {
                 println!("wrote {}", path.display());
             }
         }
+        StatsCommand::Uncertainty(args) => uncertainty(&args)?,
     }
+    Ok(())
+}
+
+/// The study of `path` run with its own toy settings, quietly: (signal, background) relative
+/// uncertainties for the κλ scan.
+fn study_uncertainties(path: &std::path::Path) -> Result<(f64, f64)> {
+    let study = UncertaintyStudy::from_path(path)?;
+    let prepared = study.prepare(&path.display().to_string())?;
+    let r = prepared.run(study.toys.count, study.toys.seed, &|| {})?;
+    println!(
+        "# uncertainties from {}: ZZ {:.4}, QCD {:.4} ({} toys)",
+        path.display(),
+        r.zz_in_window.relative(),
+        r.qcd_in_window.relative(),
+        r.toys
+    );
+    Ok((r.zz_in_window.relative(), r.qcd_in_window.relative()))
+}
+
+/// `hh4b stats uncertainty`: the toys with a progress bar, then the spreads and pulls.
+fn uncertainty(args: &UncertaintyArgs) -> Result<()> {
+    let origin = args.study.display().to_string();
+    let study = UncertaintyStudy::from_path(&args.study)?;
+    let prepared = study.prepare(&origin)?;
+    let count = args.toys.unwrap_or(study.toys.count);
+    let seed = args.seed.unwrap_or(study.toys.seed);
+    let threads = match args.threads {
+        0 => hh4b_framework::executor::available_cores(),
+        n => n,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let bar = match args.quiet {
+        true => ProgressBar::hidden(),
+        false => ProgressBar::new(count as u64).with_style(ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} toys, {per_sec}, eta {eta}",
+        )?),
+    };
+    let r = pool.install(|| prepared.run(count, seed, &|| bar.inc(1)))?;
+    bar.finish_and_clear();
+    let [fit_zz, fit_qcd] = r.expected_in_fit;
+    let [win_zz, win_qcd] = r.expected_in_windows;
+    println!(
+        "# {origin}: {} toys fitted, {} failed, seed {seed}",
+        r.toys, r.failed
+    );
+    println!("# expected in the fit region: ZZ {fit_zz:.2}, QCD {fit_qcd:.2}");
+    println!("# expected in the windows: ZZ {win_zz:.2} (ZZ window), QCD {win_qcd:.2} (HH window)");
+    let mut t = Table::new(&["quantity", "mean", "std", "relative", "paper"]);
+    for (name, spread, paper) in [
+        ("ZZ yield in the ZZ window", r.zz_in_window, "18.8%"),
+        ("QCD yield in the HH window", r.qcd_in_window, "6.4%"),
+    ] {
+        t.row(vec![
+            name.into(),
+            format!("{:.3}", spread.mean),
+            format!("{:.3}", spread.std),
+            format!("{:.2}%", 100.0 * spread.relative()),
+            paper.into(),
+        ]);
+    }
+    for (name, pull) in [
+        ("pull of the ZZ yield", r.zz_pull),
+        ("pull of the QCD yield", r.qcd_pull),
+    ] {
+        t.row(vec![
+            name.into(),
+            format!("{:.3}", pull.mean),
+            format!("{:.3}", pull.std),
+            String::new(),
+            String::new(),
+        ]);
+    }
+    print!("{}", t.render());
+    println!("sig_unc = {:.4}", r.zz_in_window.relative());
+    println!("bkg_unc = {:.4}", r.qcd_in_window.relative());
     Ok(())
 }
 

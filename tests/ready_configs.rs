@@ -19,7 +19,7 @@ struct Ready {
 /// so relative to where the user stands) and `massfit_apply.toml` its default input, the
 /// correction `massfit.toml` wrote into out/massfit (named in the config file, so relative to
 /// it: `../out/massfit/correction.json`).
-const READY: [Ready; 10] = [
+const READY: [Ready; 11] = [
     Ready {
         config: "skim.toml",
         args: &["run", "configs/skim.toml", "-s", "source.events=300"],
@@ -93,6 +93,20 @@ const READY: [Ready; 10] = [
         args: &["stats", "kl-scan", "--yields", "configs/paper_yields.toml"],
         writes: "",
         prints: "kl_95cl = [",
+    },
+    Ready {
+        config: "uncertainty_paper.toml",
+        args: &[
+            "stats",
+            "uncertainty",
+            "--study",
+            "configs/uncertainty_paper.toml",
+            "--toys",
+            "100",
+            "--quiet",
+        ],
+        writes: "",
+        prints: "sig_unc = 0.",
     },
 ];
 

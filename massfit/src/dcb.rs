@@ -17,6 +17,12 @@ pub struct Tails {
     pub n_hi: f64,
 }
 
+/// The DCB at the standardised coordinate t = (x − μ)/σ, with its peak value 1 at t = 0 (not
+/// normalised: a caller that needs a density integrates it over its region).
+pub fn dcb(t: f64, tails: &Tails) -> f64 {
+    log_dcb(t, tails).value.exp()
+}
+
 /// Logarithm of the DCB at a point and its partial derivatives, for the analytic Jacobian.
 ///
 /// Logs, because a 2D term is a product of two DCBs: the sum of two logs needs one `exp`

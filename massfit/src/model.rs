@@ -31,8 +31,10 @@ pub struct Peak {
 /// The smooth background A_bg [1 + s_x (x − x_c) + s_y (y − y_c) + l_x ln(x/x_c) + l_y ln(y/y_c)];
 /// the model uses B(x, y) + B(y, x).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Background {
-    /// Amplitude A_bg (≥ 0).
+    /// Amplitude A_bg (≥ 0; 1 when omitted in a file).
+    #[serde(default = "unit_amplitude")]
     pub amplitude: f64,
     /// Reference point x_c, GeV.
     pub x_c: f64,
@@ -132,6 +134,10 @@ impl Peak {
     pub fn folded_centre(&self) -> (f64, f64) {
         (self.m1.min(self.m2), self.m1.max(self.m2))
     }
+}
+
+fn unit_amplitude() -> f64 {
+    1.0
 }
 
 impl Background {

@@ -57,6 +57,14 @@ pub enum StatsError {
         /// The parser's message (it names the unknown key and the line).
         source: toml::de::Error,
     },
+    /// An uncertainty study's inputs or toys are unusable; the message names every problem.
+    #[error("{origin}: {message}")]
+    Study {
+        /// The study file, or what was being done.
+        origin: String,
+        /// What is wrong.
+        message: String,
+    },
     /// The profile-likelihood minimiser did not converge.
     #[error("profile fit did not converge at kappa_lambda = {kl}")]
     NoConvergence {

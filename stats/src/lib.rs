@@ -1,6 +1,7 @@
 //! Statistics of the jet-free HH→4b analysis (Yang & Li, arXiv:2508.15048): Asimov
 //! significance, the κλ profile-likelihood scan with ggF/VBF coupling parameterisations,
-//! working-point optimisation and weighted ROC curves with Poisson bands.
+//! working-point optimisation, weighted ROC curves with Poisson bands, and the ZZ-based
+//! uncertainty study ([`uncertainty`]).
 //!
 //! Pure functions on numbers: no I/O except reading a yields file. See docs/STATISTICS.md.
 
@@ -15,6 +16,7 @@ mod poisson;
 mod roc;
 mod scan;
 mod significance;
+pub mod uncertainty;
 mod working_point;
 mod yields;
 
