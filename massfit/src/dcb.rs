@@ -19,7 +19,7 @@ pub struct Tails {
 
 /// The DCB at the standardised coordinate t = (x − μ)/σ, with its peak value 1 at t = 0 (not
 /// normalised: a caller that needs a density integrates it over its region).
-pub fn dcb(t: f64, tails: &Tails) -> f64 {
+pub fn double_sided_crystal_ball(t: f64, tails: &Tails) -> f64 {
     log_dcb(t, tails).value.exp()
 }
 

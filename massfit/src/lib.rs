@@ -15,7 +15,7 @@ mod lm;
 mod model;
 
 pub use correction::{Correction, CorrectionBinning, CorrectionBuilder, CorrectionError};
-pub use dcb::{Tails, dcb};
+pub use dcb::{Tails, double_sided_crystal_ball};
 pub use ensemble::{discriminant, ensemble_discriminant, ensemble_mass};
 pub use fit::{FitConfig, FitStatus, MassFit, fit, fit_scores};
 pub use grid::{

@@ -3,7 +3,7 @@
 //! [`hh4b_massfit::Background`], B(x, y) + B(y, x)) (paper, Supplementary Material, "Determination of uncertainty
 //! schemes").
 
-use hh4b_massfit::{Tails, dcb};
+use hh4b_massfit::{Tails, double_sided_crystal_ball as dcb};
 use serde::Deserialize;
 use std::f64::consts::FRAC_1_SQRT_2;
 
