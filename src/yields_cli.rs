@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hh4b_framework::Config;
-use hh4b_framework::anchors::{Anchors, absolute};
+use hh4b_framework::anchors::{Anchors, absolute, shown};
 use hh4b_yields::queries::NamedResult;
 use hh4b_yields::{
     AnalysisQueries, Catalog, Format, LooseWindow, SampleSet, ScanRequest, Strategy,
@@ -276,9 +276,14 @@ pub fn run_analysis(
 ) -> Result<Vec<NamedResult>> {
     let results = analysis.run(out_dir, threads)?;
     for r in &results {
-        println!("query {} ({}):\n{}", r.name, r.file.display(), r.text);
+        println!(
+            "query {} ({}):\n{}",
+            r.name,
+            shown(&r.file).display(),
+            r.text
+        );
         if let Some(plot) = &r.plot {
-            println!("wrote {}", plot.display());
+            println!("wrote {}", shown(plot).display());
         }
     }
     Ok(results)
