@@ -40,7 +40,7 @@ def architecture(embed, pair_embed, heads, layers, cls_layers, fc):
 
 
 PAPER = architecture([256, 1024, 256], [64, 64, 64], 16, 8, 2, 1024)
-# The toy models of models/ (training/part_toy_net.py): small enough to train on one CPU thread.
+# The backbone of the toy models of models/ (training/part_mass_net.py): small enough to train on a CPU.
 TOY = architecture([64, 128, 64], [16, 16, 16], 4, 2, 1, 128)
 TINY = architecture([32, 64, 32], [16, 16, 16], 4, 2, 1, 64)
 

@@ -1,45 +1,45 @@
 #!/usr/bin/env python3
-"""Trains one toy event-level ParT with weaver-core on one CPU thread, exports it to ONNX like
-training/export_part.py, and measures it with onnxruntime on the test files.
+"""Trains one toy event-level ParT with a mass readout (training/part_mass_net.py) in a loop of
+its own, resuming from its checkpoint, and exports it to ONNX.
 
-    training/train_part.sh SEED            (the usual entry point; see models/README.md)
-    .venv/bin/python training/train_part.py --seed 1 --data /tmp/hh4b-train/part \
-        --work /tmp/hh4b-train/part_seed1 --out models/part_toy_seed1.onnx
+    training/train_part.sh SEED --minutes M     (the usual entry point; models/README.md)
 
-Stages (all run by default; `--stages export,eval` redoes the later ones):
-- train: weaver's own training loop (`weaver.train.main`) with training/part_toy_net.py and
-  models/part_toy_data_config.yaml on the train_{h1h2,qcd,ttbar}*.parquet files of --data
-  (made by training/make_part_data.sh); 10% of them validate, the best epoch is kept.
-- export: the best weights into `ParticleTransformer(for_inference=True)` (softmax output),
-  `torch.onnx.export` with opset 14, the legacy exporter, inputs pf_features [N, 19, n_pf],
-  pf_vectors [N, 4, n_pf], pf_mask [N, 1, n_pf], output softmax [N, 138], N and n_pf dynamic.
-- eval: the test_*.parquet files through weaver's data pipeline (the same data config),
-  onnxruntime on the exported file; checks it against torch on a few events (also at a
-  shorter n_pf), and writes the accuracies, the AUC of D = sum of the 136 mass-class scores
-  for h1h2 (in range) vs QCD and the test sizes to --work/metrics.json (quoted in
-  models/README.md).
+Stages (`--stages`, default train,export):
+- train: continues from models/part_toy_seedSEED.ckpt.pt when it exists (weights, their moving
+  average, optimizer state, step, events seen, the random state), else starts from SEED; stops
+  after --minutes and writes the checkpoint back, also every --checkpoint-minutes. Every
+  --validate-minutes it measures the held-out tenth of the training events and appends a line
+  to models/part_toy_seedSEED.log.jsonl (events seen, losses, the validation metrics, the
+  data files, commit and versions).
+- export: the moving average of the weights, `ExportedMassParT` around an inference-mode
+  model, opset 14, the legacy exporter, inputs pf_features / pf_vectors / pf_mask (dynamic N,
+  n_pf), output softmax [N, 138]; checks torch against onnxruntime at n_pf 128 and 40.
+
+The data are the .npz files of training/part_tensors.py (from training/make_part_data.sh):
+train_*.npz in --data. The learning rate warms up over the first 200 steps and then stays
+flat: an exported model is the exponential moving average of the weights (decay
+--ema-decay), which does what a decaying rate would without fixing the length of the run in
+advance, so that every later run can add to the same model.
 """
 
 import argparse
+import glob
 import json
+import math
 import os
-import random
-import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-DATA_CONFIG = REPO / "models" / "part_toy_data_config.yaml"
-NETWORK = HERE / "part_toy_net.py"
-N_MASS = 136
+sys.path.insert(0, str(HERE))
 
 
 def set_threads(n):
-    os.environ.setdefault("OMP_NUM_THREADS", str(n))
-    os.environ.setdefault("MKL_NUM_THREADS", str(n))
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", str(n))
+    for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(k, str(n))
     import torch
 
     torch.set_num_threads(n)
@@ -49,152 +49,116 @@ def set_threads(n):
         pass
 
 
-def seed_all(seed):
+class TrainingData:
+    """The train_*.npz events of a folder as tensors in memory, split 90 / 10 into training and
+    validation by a fixed permutation (seed 0, so every run and seed holds out the same
+    events), with per-event loss weights: each of signal (every mass class), QCD and other has
+    the same total weight, and within the signal every mass cell the same (at most
+    `max_cell_weight` times an event's), so that the mass readout learns a flat prior over the
+    cells (the toy's 4j selection keeps heavy pairs far more often)."""
+
+    KEYS = ("pf_features", "pf_vectors", "pf_mask", "truth_label", "particle_truth", "particle_boson",
+            "gen_higgs1_mass", "gen_higgs2_mass")
+
+    def __init__(self, folder, max_cell_weight=20.0):
+        import numpy as np
+        import torch
+
+        from part_mass_net import N_MASS
+
+        self.files = sorted(glob.glob(f"{folder}/train_*.npz"))
+        if not self.files:
+            sys.exit(f"no train_*.npz in {folder}: run training/make_part_data.sh and training/part_tensors.py")
+        parts = {k: [] for k in self.KEYS}
+        for f in self.files:
+            with np.load(f) as z:
+                for k in self.KEYS:
+                    parts[k].append(z[k])
+        a = {k: torch.from_numpy(np.concatenate(v)) for k, v in parts.items()}
+        a["particle_truth"] = a["particle_truth"].long()
+        a["particle_boson"] = a["particle_boson"].long()
+        n = len(a["truth_label"])
+        perm = torch.randperm(n, generator=torch.Generator().manual_seed(0))
+        n_val = n // 10
+        self.val = {k: v[perm[:n_val]] for k, v in a.items()}
+        self.train = {k: v[perm[n_val:]] for k, v in a.items()}
+        label = self.train["truth_label"]
+        counts = torch.bincount(label, minlength=N_MASS + 2).double()
+        cell = (counts[:N_MASS].sum() / (N_MASS * counts[:N_MASS].clamp(min=1))).clamp(max=max_cell_weight)
+        groups = torch.where(label < N_MASS, 0, label - N_MASS + 1)
+        w = torch.where(label < N_MASS, cell[label.clamp(max=N_MASS - 1)], torch.ones_like(label, dtype=torch.float64))
+        for g in range(3):
+            w[groups == g] *= len(label) / (3 * w[groups == g].sum())
+        self.weights = w.float()
+        self.n_train = len(label)
+
+    def batch(self, idx):
+        return {k: v[idx] for k, v in self.train.items()}, self.weights[idx]
+
+
+def losses(model, batch, particle_weight):
+    """Per event: the 138-class negative log likelihood and (signal only) the particle and
+    pairing losses."""
+    import torch
+
+    from part_mass_net import N_MASS, pairing_loss, particle_loss
+
+    log_probs, heads, readout = model(batch["pf_features"], batch["pf_vectors"], batch["pf_mask"])
+    label = batch["truth_label"]
+    nll = -log_probs.gather(1, label[:, None])[:, 0]
+    signal = (label < N_MASS).float()
+    part = particle_loss(heads, batch["particle_truth"], batch["pf_vectors"], batch["pf_mask"])
+    part = part + pairing_loss(readout[1], readout[2], batch["particle_boson"], batch["pf_vectors"])
+    return nll, particle_weight * part * signal, log_probs, heads, readout
+
+
+def validate(model, data, max_events=4000):
+    """Held-out metrics: losses (the boson head's alone: the model is in inference mode), AUC of
+    D (signal vs QCD, vs other), the energy-weighted accuracy of the boson head and the mass
+    resolution of the most probable pairing on signal events."""
     import numpy as np
     import torch
 
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
+    from part_mass_net import N_MASS
 
-
-def class_counts(args):
-    """Events per class (138) in the training files (their validation share included), labelled
-    by the data config's own expressions: what `part_toy_net.flat_prior_weights` flattens."""
-    import glob
-
-    import awkward as ak
-    import numpy as np
-    import pyarrow.parquet as pq
-    import yaml
-
-    new_variables = yaml.safe_load(open(DATA_CONFIG))["new_variables"]
-    steps = ["gen_higgs1_cell", "gen_higgs2_cell", "gen_higgs_cell_lo", "gen_higgs_cell_hi", "gen_higgs_masses_label"]
-    counts = np.zeros(N_MASS + 2, dtype=np.int64)
-    for f in sorted(glob.glob(f"{args.data}/train_*.parquet")):
-        t = pq.read_table(f, columns=["gen_higgs1_mass", "gen_higgs2_mass", "process_index"])
-        env = dict(np=np, ak=ak, **{c: ak.Array(t[c].to_numpy()) for c in t.column_names})
-        for k in steps:
-            env[k] = eval(new_variables[k], env)
-        counts += np.bincount(ak.to_numpy(env[steps[-1]]).astype(np.int64), minlength=N_MASS + 2)
-    return counts.tolist()
-
-
-def train(args, work):
-    from weaver import train as wtrain
-
-    counts_file = work / "class_counts.json"
-    counts_file.write_text(json.dumps(class_counts(args)))
-
-    # weaver may write files next to its data config: give it a private copy.
-    cfg = work / "data_config.yaml"
-    shutil.copy(DATA_CONFIG, cfg)
-    files = [f"{p}:{args.data}/train_{p}*.parquet" for p in ("h1h2", "qcd", "ttbar")]
-    argv = [
-        "weaver",
-        "--data-train", *files,
-        "--data-config", str(cfg),
-        "--network-config", str(NETWORK),
-        "--model-prefix", str(work / "net"),
-        "--in-memory",
-        "--fetch-step", "1",
-        "--train-val-split", "0.9",
-        "--num-workers", "0",
-        "--gpus", "",
-        "--batch-size", str(args.batch_size),
-        "--start-lr", str(args.lr),
-        "--optimizer", "ranger",
-        "--lr-scheduler", "flat+decay",
-        "--num-epochs", str(args.epochs),
-        "--samples-per-epoch", str(args.samples_per_epoch),
-        "--samples-per-epoch-val", str(args.samples_per_epoch_val),
-        "--log-file", str(work / "train.log"),
-        "--network-option", "mass_sigma", str(args.mass_sigma),
-        "--network-option", "mass_regression", str(args.mass_regression),
-        "--network-option", "max_class_weight", str(args.max_class_weight),
-        *(["--network-option", "class_counts_file", repr(str(counts_file))] if args.flat_prior else []),
-    ]
-    if args.demo:
-        argv.append("--demo")
-    sys.argv = argv
-    seed_all(args.seed)
-    t0 = time.time()
-    wtrain.main()
-    return time.time() - t0
-
-
-def load_inference_model(work):
-    import torch
-
-    sys.path.insert(0, str(HERE))
-    from part_toy_net import build
-
-    state = torch.load(work / "net_best_epoch_state.pt", map_location="cpu", weights_only=True)
-    state = {k[len("mod."):]: v for k, v in state.items() if k.startswith("mod.")}
-    model = build(for_inference=True)
-    model.load_state_dict(state)
-    return model.eval()
-
-
-def export(work, out):
-    import torch
-
-    model = load_inference_model(work)  # puts training/ on the path
-    from export_part import export_onnx
-
-    torch.manual_seed(0)
-    export_onnx(model, out, 19)
-    n_params = sum(q.numel() for q in model.parameters())
-    print(f"wrote {out}: {n_params} parameters, {out.stat().st_size} bytes")
-    return n_params
-
-
-def mass_estimates(scores):
-    """Per event (m_lo, m_hi) from the 136 mass-class scores: the max-bin cell centres, and the
-    score-weighted means of the cell centres."""
-    import numpy as np
-
-    sys.path.insert(0, str(HERE))
-    from part_toy_net import MASS_CELLS
-
-    centre = lambda c: 45.0 + 10.0 * np.asarray(c, float)
-    lo, hi = centre([c[0] for c in MASS_CELLS]), centre([c[1] for c in MASS_CELLS])
-    k = scores[:, :N_MASS].argmax(axis=1)
-    w = scores[:, :N_MASS] / scores[:, :N_MASS].sum(axis=1, keepdims=True)
-    return lo[k], hi[k], w @ lo, w @ hi
-
-
-def test_arrays(args, procs=("h1h2", "qcd", "ttbar")):
-    """The test files of `procs` through weaver's pipeline: model inputs, labels, observers."""
-    import numpy as np
-    from weaver.utils.dataset import SimpleIterDataset
-
-    out = {}
-    for proc in procs:
-        ds = SimpleIterDataset(
-            {proc: [f"{args.data}/test_{proc}.parquet"]},
-            str(DATA_CONFIG),
-            for_training=False,
-            load_range_and_fraction=((0, 1), 1, 1),
-            fetch_by_files=True,
-            fetch_step=1,
-            async_load=False,
-            name="test",
-        )
-        xs, ys, zs = {}, [], []
-        for X, y, Z in ds:
-            for k, a in X.items():
-                xs.setdefault(k, []).append(a)
-            ys.append(y["truth_label"])
-            zs.append(Z)
-            if args.max_test and len(ys) >= args.max_test:
-                break
-        out[proc] = (
-            {k: np.stack(a).astype(np.float32) for k, a in xs.items()},
-            np.array(ys).astype(np.int64),
-            {k: np.array([z[k] for z in zs]) for k in zs[0]},
-        )
-    return out
+    model.eval()
+    v = {k: t[:max_events] for k, t in data.val.items()}
+    out = {"nll": [], "particle": [], "d": [], "boson_ok": [], "real": [], "m": []}
+    with torch.no_grad():
+        for i in range(0, len(v["truth_label"]), 256):
+            b = {k: t[i:i + 256] for k, t in v.items()}
+            nll, part, log_probs, (boson, _), (masses, log_weights, _) = losses(model, b, 1.0)
+            out["nll"].append(nll)
+            out["particle"].append(part)
+            out["d"].append(log_probs[:, :N_MASS].exp().sum(1))
+            # energy-weighted, as the particle loss
+            t = b["particle_truth"]
+            energy = b["pf_vectors"][:, 3] * b["pf_mask"][:, 0]
+            out["boson_ok"].append((((boson > 0) == (t > 0)).float() * energy).sum(1))
+            out["real"].append(energy.sum(1))
+            # the masses of the most probable pairing
+            best = log_weights.argmax(1)
+            out["m"].append(masses[torch.arange(len(best)), best])
+    model.train()
+    cat = {k: torch.cat(x).numpy() for k, x in out.items()}
+    label = v["truth_label"].numpy()
+    sig, qcd, other = label < N_MASS, label == N_MASS, label == N_MASS + 1
+    gen = np.stack([v["gen_higgs1_mass"].numpy(), v["gen_higgs2_mass"].numpy()], 1)[sig]
+    m = np.sort(cat["m"][sig], 1)
+    dm = (m - np.sort(gen, 1)).ravel()
+    q16, q50, q84 = np.percentile(dm, [16, 50, 84])
+    return {
+        "val_events": int(len(label)),
+        "val_nll": float(cat["nll"].mean()),
+        "val_particle_loss_signal": float(cat["particle"][sig].mean()),
+        "val_boson_accuracy_signal": float(cat["boson_ok"][sig].sum() / cat["real"][sig].sum()),
+        "tau": float(model.tau()),
+        "val_mass_median_shift_gev": float(q50),
+        "val_mass_half68_gev": float((q84 - q16) / 2),
+        "val_auc_d_signal_vs_qcd": auc(cat["d"][sig], cat["d"][qcd]),
+        "val_auc_d_signal_vs_other": auc(cat["d"][sig], cat["d"][other]),
+        "sigma_gev": float(model.sigma()),
+    }
 
 
 def auc(pos, neg):
@@ -204,150 +168,188 @@ def auc(pos, neg):
     order = np.argsort(s, kind="stable")
     ranks = np.empty(len(s))
     ranks[order] = np.arange(1, len(s) + 1)
-    # average ranks of ties
     _, inv, cnt = np.unique(s, return_inverse=True, return_counts=True)
-    sums = np.bincount(inv, ranks)
-    ranks = sums[inv] / cnt[inv]
+    ranks = np.bincount(inv, ranks)[inv] / cnt[inv]
     return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
 
 
-def evaluate(args, work, out):
+def provenance():
+    import numpy
+    import torch
+
+    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    return {"commit": commit, "torch": torch.__version__, "numpy": numpy.__version__}
+
+
+class Checkpoint:
+    """models/part_toy_seedSEED.ckpt.pt: everything a later run needs to go on."""
+
+    def __init__(self, seed):
+        self.path = REPO / "models" / f"part_toy_seed{seed}.ckpt.pt"
+        self.log = REPO / "models" / f"part_toy_seed{seed}.log.jsonl"
+
+    def load(self):
+        import torch
+
+        return torch.load(self.path, map_location="cpu", weights_only=False) if self.path.exists() else None
+
+    def save(self, state):
+        import torch
+
+        partial = self.path.with_suffix(".partial")
+        torch.save(state, partial)
+        partial.rename(self.path)
+
+    def append_log(self, line):
+        with open(self.log, "a") as f:
+            f.write(json.dumps(line) + "\n")
+
+
+def train(args):
+    import torch
+
+    from part_mass_net import MassParT
+
+    ckpt = Checkpoint(args.seed)
+    state = ckpt.load()
+    torch.manual_seed(args.seed)
+    model = MassParT()
+    ema = MassParT()
+    decay, no_decay = [], []
+    for name, p in model.named_parameters():
+        (no_decay if name in model.no_weight_decay() or p.ndim < 2 else decay).append(p)
+    opt = torch.optim.AdamW([{"params": decay, "weight_decay": 0.01}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
+    step, events = 0, 0
+    if state:
+        model.load_state_dict(state["model"])
+        ema.load_state_dict(state["ema"])
+        opt.load_state_dict(state["optimizer"])
+        step, events = state["step"], state["events_seen"]
+        torch.set_rng_state(state["rng"])
+        print(f"resumed {ckpt.path.name}: step {step}, {events} events seen")
+    else:
+        if args.init_from:
+            # a new head on a trained backbone: take every weight whose name and shape match
+            init = torch.load(args.init_from, map_location="cpu", weights_only=False)
+            own = model.state_dict()
+            taken = {k: v for k, v in init["ema"].items() if k in own and own[k].shape == v.shape}
+            model.load_state_dict(taken, strict=False)
+            events = init["events_seen"]
+            print(f"initialised {len(taken)} of {len(own)} tensors from {args.init_from} ({events} events seen)")
+        ema.load_state_dict(model.state_dict())
+    for p in ema.parameters():
+        p.requires_grad_(False)
+    data = TrainingData(args.data, args.max_cell_weight)
+    print(f"{data.n_train} training events from {len(data.files)} files")
+
+    def save():
+        ckpt.save({"model": model.state_dict(), "ema": ema.state_dict(), "optimizer": opt.state_dict(),
+                   "step": step, "events_seen": events, "rng": torch.get_rng_state(),
+                   "seed": args.seed, "args": vars(args)})
+
+    run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
+           "init_from": args.init_from and Path(args.init_from).name,
+           "threads": args.threads, **provenance()}
+    t_start = last_ckpt = last_val = time.time()
+    t_steps, n_steps = 0.0, 0
+    running = {"nll": 0.0, "particle": 0.0, "n": 0}
+    model.train()
+    while time.time() - t_start < 60 * args.minutes:
+        t0 = time.time()
+        idx = torch.randint(data.n_train, (args.batch_size,))
+        batch, w = data.batch(idx)
+        nll, part, *_ = losses(model, batch, args.particle_weight)
+        loss = (w * (nll + part)).mean()
+        for g in opt.param_groups:
+            g["lr"] = args.lr * min(1.0, (step + 1) / 200)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+        opt.step()
+        # the average's decay grows to --ema-decay over the first steps, so that the weights
+        # it starts from are soon forgotten
+        ema_decay = min(args.ema_decay, (1 + step) / (10 + step))
+        with torch.no_grad():
+            for pe, pm in zip(ema.state_dict().values(), model.state_dict().values()):
+                if pe.dtype.is_floating_point:
+                    pe.mul_(ema_decay).add_(pm, alpha=1 - ema_decay)
+                else:
+                    pe.copy_(pm)
+        step += 1
+        events += args.batch_size
+        t_steps += time.time() - t0
+        n_steps += 1
+        running["nll"] += nll.detach().mean().item()
+        running["particle"] += part.detach().sum().item() / max(1, int((batch["truth_label"] < 136).sum()))
+        running["n"] += 1
+        if time.time() - last_val > 60 * args.validate_minutes:
+            line = {**run, "step": step, "events_seen": events, "train_events_per_s": n_steps * args.batch_size / t_steps,
+                    "train_nll": running["nll"] / running["n"], "train_particle_loss_signal": running["particle"] / running["n"],
+                    **validate(ema, data)}
+            ckpt.append_log(line)
+            print(json.dumps(line), flush=True)
+            running = {"nll": 0.0, "particle": 0.0, "n": 0}
+            last_val = time.time()
+        if time.time() - last_ckpt > 60 * args.checkpoint_minutes:
+            save()
+            last_ckpt = time.time()
+    save()
+    print(f"saved {ckpt.path}: step {step}, {events} events seen")
+
+
+def export(args):
     import numpy as np
     import onnxruntime as ort
     import torch
 
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = 1
-    opts.inter_op_num_threads = 1
-    sess = ort.InferenceSession(str(out), opts, providers=["CPUExecutionProvider"])
-    ins = [(i.name, i.shape) for i in sess.get_inputs()]
-    outs = [(o.name, o.shape) for o in sess.get_outputs()]
-    names = ["pf_features", "pf_vectors", "pf_mask"]
-    data = test_arrays(args)
-    t0 = time.time()
-    scores, labels, proc_of = [], [], []
-    for proc, (X, y, Z) in data.items():
-        for i in range(0, len(y), 256):
-            feed = {k: X[k][i:i + 256] for k in names}
-            scores.append(sess.run(["softmax"], feed)[0])
-        labels.append(y)
-        proc_of += [proc] * len(y)
-    t_ort = time.time() - t0
-    scores = np.concatenate(scores)
-    labels = np.concatenate(labels)
-    proc_of = np.array(proc_of)
-    n_events = len(labels)
-    # parity with torch on a few events, at 128 particles and at a shorter length
-    model = load_inference_model(work)
-    X, _, _ = data["h1h2"]
-    parity = 0.0
-    for p in (128, 40):
-        feed = {k: X[k][:8, :, :p].copy() for k in names}
-        with torch.no_grad():
-            ref = model(*[torch.from_numpy(feed[k]) for k in names]).numpy()
-        got = sess.run(["softmax"], feed)[0]
-        parity = max(parity, float(np.abs(ref - got).max()))
-    d = scores[:, :N_MASS].sum(axis=1)
-    pred = scores.argmax(axis=1)
-    sig = (proc_of == "h1h2") & (labels < N_MASS)
-    qcd = proc_of == "qcd"
-    tt = proc_of == "ttbar"
-    # the three-way accuracy: signal (any mass class) / QCD / other
-    group = np.where(labels < N_MASS, 0, labels - N_MASS + 1)
-    pgroup = np.where(pred < N_MASS, 0, pred - N_MASS + 1)
-    # neighbouring cells: predicted (lo, hi) within one cell of the truth in both
-    from part_toy_net import MASS_CELLS  # load_inference_model put training/ on the path
+    from export_part import export_onnx
+    from part_mass_net import ExportedMassParT, MassParT
 
-    near = np.array([
-        l < N_MASS and q < N_MASS
-        and abs(MASS_CELLS[l][0] - MASS_CELLS[q][0]) <= 1 and abs(MASS_CELLS[l][1] - MASS_CELLS[q][1]) <= 1
-        for l, q in zip(labels, pred)
-    ])
-    lo_hat, hi_hat, lo_mean, hi_mean = mass_estimates(scores)
-    gm = np.stack([data["h1h2"][2]["gen_higgs1_mass"], data["h1h2"][2]["gen_higgs2_mass"]], 1)
-    gm = np.concatenate([gm, np.zeros((n_events - len(gm), 2))])
-    lo_true, hi_true = gm.min(axis=1), gm.max(axis=1)
-    # where the toy hh4b (125, 125) and zz4b (91, 91) events land, as the analysis sees them
-    peaks = {}
-    for proc, (X, _, _) in test_arrays(args, ("hh4b", "zz4b")).items():
-        ps = np.concatenate([sess.run(["softmax"], {k: X[k][i:i + 256] for k in names})[0]
-                            for i in range(0, len(X["pf_mask"]), 256)])
-        for name, v in zip(("maxbin_mlo", "maxbin_mhi", "mean_mlo", "mean_mhi"), mass_estimates(ps)):
-            peaks[f"{proc}_{name}_median_gev"] = float(np.median(v))
-        peaks[f"{proc}_events"] = len(ps)
-    m = {
-        **peaks,
-        "mean_mlo_corr": float(np.corrcoef(lo_mean[sig], lo_true[sig])[0, 1]),
-        "mean_mhi_corr": float(np.corrcoef(hi_mean[sig], hi_true[sig])[0, 1]),
-        "mean_mlo_mean_abs_dev_gev": float(np.abs(lo_mean[sig] - lo_true[sig]).mean()),
-        "mean_mhi_mean_abs_dev_gev": float(np.abs(hi_mean[sig] - hi_true[sig]).mean()),
-        "maxbin_mlo_corr": float(np.corrcoef(lo_hat[sig], lo_true[sig])[0, 1]),
-        "maxbin_mhi_corr": float(np.corrcoef(hi_hat[sig], hi_true[sig])[0, 1]),
-        "maxbin_mlo_mean_abs_dev_gev": float(np.abs(lo_hat[sig] - lo_true[sig]).mean()),
-        "maxbin_mhi_mean_abs_dev_gev": float(np.abs(hi_hat[sig] - hi_true[sig]).mean()),
-        "onnx": str(out.relative_to(REPO)) if out.is_relative_to(REPO) else str(out),
-        "bytes": out.stat().st_size,
-        "inputs": ins,
-        "outputs": outs,
-        "test_events": {p: int((proc_of == p).sum()) for p in data},
-        "accuracy_138": float((pred == labels).mean()),
-        "accuracy_3group": float((pgroup == group).mean()),
-        "accuracy_3group_summed": float((np.stack([d, scores[:, N_MASS], scores[:, N_MASS + 1]], 1).argmax(1) == group).mean()),
-        "signal_cell_accuracy": float((pred[sig] == labels[sig]).mean()),
-        "signal_cell_within_one": float(near[sig].mean()),
-        "auc_d_h1h2_vs_qcd": auc(d[sig], d[qcd]),
-        "auc_d_h1h2_vs_ttbar": auc(d[sig], d[tt]),
-        "auc_dqcd_h1h2_vs_qcd": auc((d / (d + scores[:, N_MASS]))[sig], (d / (d + scores[:, N_MASS]))[qcd]),
-        "softmax_sum_max_dev": float(np.abs(scores.sum(axis=1) - 1).max()),
-        "torch_vs_onnxruntime_max_abs": parity,
-        "onnxruntime_ms_per_event_1thread_n128": 1000 * t_ort / n_events,
-    }
-    return m
+    state = Checkpoint(args.seed).load()
+    if state is None:
+        sys.exit(f"no checkpoint for seed {args.seed}: train first")
+    model = ExportedMassParT(MassParT(for_inference=True))
+    model.model.load_state_dict(state["ema"])
+    model.eval()
+    out = REPO / "models" / f"part_toy_seed{args.seed}.onnx"
+    torch.manual_seed(0)
+    export_onnx(model, out, 19)
+    sess = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
+    with np.load(sorted(glob.glob(f"{args.data}/test_h1h2.npz"))[0]) as z:
+        feed = {k: z[k][:16] for k in ("pf_features", "pf_vectors", "pf_mask")}
+    worst = 0.0
+    for n_pf in (128, 40):
+        f = {k: np.ascontiguousarray(v[:, :, :n_pf]) for k, v in feed.items()}
+        with torch.no_grad():
+            ref = model(*[torch.from_numpy(f[k]) for k in ("pf_features", "pf_vectors", "pf_mask")]).numpy()
+        worst = max(worst, float(np.abs(ref - sess.run(["softmax"], f)[0]).max()))
+    print(f"wrote {out}: {out.stat().st_size} bytes, {state['events_seen']} events seen; torch vs onnxruntime max abs {worst:.2e}")
+    if worst > 1e-5:
+        sys.exit("torch and onnxruntime disagree by more than 1e-5")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, required=True)
-    ap.add_argument("--data", default="/tmp/hh4b-train/part")
-    ap.add_argument("--work", default=None)
-    ap.add_argument("--out", default=None)
-    ap.add_argument("--epochs", type=int, default=4)
-    ap.add_argument("--samples-per-epoch", type=int, default=16000)
-    ap.add_argument("--samples-per-epoch-val", type=int, default=4000)
-    ap.add_argument("--batch-size", type=int, default=64)
+    ap.add_argument("--data", default="/tmp/hh4b-train/part2")
+    ap.add_argument("--minutes", type=float, default=30.0)
+    ap.add_argument("--batch-size", type=int, default=128)
     ap.add_argument("--lr", type=float, default=2e-3)
-    ap.add_argument("--mass-sigma", type=float, default=1.0,
-                    help="spread the mass-class targets over neighbouring cells with a Gaussian of this many cells (0: one-hot)")
-    ap.add_argument("--mass-regression", type=float, default=0.2,
-                    help="weight of the pull of the mean predicted mass cell towards the gen cell (0: none)")
-    ap.add_argument("--no-flat-prior", dest="flat_prior", action="store_false",
-                    help="do not weigh the mass classes to a flat prior (see part_toy_net.flat_prior_weights)")
-    ap.add_argument("--max-class-weight", type=float, default=20.0)
+    ap.add_argument("--ema-decay", type=float, default=0.999)
+    ap.add_argument("--particle-weight", type=float, default=1.0, help="weight of the particle loss (0: the event label alone)")
+    ap.add_argument("--max-cell-weight", type=float, default=20.0)
+    ap.add_argument("--validate-minutes", type=float, default=10.0)
+    ap.add_argument("--checkpoint-minutes", type=float, default=10.0)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--max-test", type=int, default=0, help="at most this many test events per process (0 = all)")
-    ap.add_argument("--stages", default="train,export,eval")
-    ap.add_argument("--demo", action="store_true", help="weaver --demo (a quick smoke run)")
+    ap.add_argument("--init-from", help="start a new checkpoint from the matching weights of this one (a changed head)")
+    ap.add_argument("--stages", default="train,export")
     args = ap.parse_args()
     set_threads(args.threads)
-    work = Path(args.work or f"/tmp/hh4b-train/part_seed{args.seed}")
-    work.mkdir(parents=True, exist_ok=True)
-    out = Path(args.out or REPO / "models" / f"part_toy_seed{args.seed}.onnx").resolve()
     stages = args.stages.split(",")
-    metrics_file = work / "metrics.json"
-    metrics = json.loads(metrics_file.read_text()) if metrics_file.exists() else {}
-    metrics.update(seed=args.seed, epochs=args.epochs, samples_per_epoch=args.samples_per_epoch,
-                   batch_size=args.batch_size, start_lr=args.lr, mass_sigma=args.mass_sigma,
-                   mass_regression=args.mass_regression, flat_prior=args.flat_prior,
-                   max_class_weight=args.max_class_weight,
-                   threads=args.threads)
     if "train" in stages:
-        metrics["train_seconds"] = train(args, work)
+        train(args)
     if "export" in stages:
-        metrics["parameters"] = export(work, out)
-    if "eval" in stages:
-        metrics.update(evaluate(args, work, out))
-    metrics_file.write_text(json.dumps(metrics, indent=1))
-    print(json.dumps(metrics, indent=1))
+        export(args)
 
 
 if __name__ == "__main__":

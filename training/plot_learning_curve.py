@@ -1,0 +1,59 @@
+#!/usr/bin/env python3
+"""The learning curve of the toy ParT trainings from their logs (train_part.py's validation
+lines): held-out mass resolution, median mass shift, AUCs of D and the particle losses
+against the events seen, one line per seed; a change of head (`init_from`) is marked.
+
+    .venv/bin/python training/plot_learning_curve.py models/part_toy_seed1.log.jsonl \
+        models/part_toy_seed2.log.jsonl --out models/part_toy_learning_curve.png
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
+
+PANELS = [
+    ("val_mass_half68_gev", "mass resolution: half the central 68 % (GeV)"),
+    ("val_mass_median_shift_gev", "median (readout - gen) mass (GeV)"),
+    ("val_auc_d_signal_vs_qcd", "AUC of D, signal vs QCD"),
+    ("val_auc_d_signal_vs_other", "AUC of D, signal vs ttbar"),
+    ("val_particle_loss_signal", "particle loss (held out)"),
+    ("val_nll", "138-class NLL (held out)"),
+]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("logs", nargs="+")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for log in args.logs:
+        lines = [json.loads(line) for line in Path(log).read_text().splitlines() if line.strip()]
+        name = Path(log).name.split(".")[0]
+        for ax, (key, title) in zip(axes.flat, PANELS):
+            pts = [(line["events_seen"], line[key]) for line in lines if key in line]
+            if pts:
+                ax.plot(*zip(*pts), marker="o", ms=3, label=name)
+            ax.set_title(title, fontsize=10)
+            ax.set_xlabel("events seen (thousands)")
+            ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:.0f}"))
+            ax.grid(alpha=0.3)
+        for i in range(1, len(lines)):
+            if lines[i].get("init_from") != lines[i - 1].get("init_from"):
+                for ax in axes.flat:
+                    ax.axvline(lines[i - 1]["events_seen"], color="grey", ls=":", lw=1)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle("toy ParT training (dotted: a new head on the trained backbone)")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=90)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
