@@ -44,18 +44,15 @@ fn part_config_writes_discriminants_of_triggered_events() {
             .chain(d_qcd)
             .all(|v| v.is_finite() && (0.0..=1.0).contains(v))
     );
-    // D is the mean of the three models' D; three seeds do not agree to the digit, and on
+    // D is the mean of the two models' D; two seeds do not agree to the digit, and on
     // triggered hh4b events the trained ensemble calls most of them signal.
-    let (d1, d2) = (
-        ntuple.primitive::<Float32Type>("part.d_1").unwrap(),
-        ntuple.primitive::<Float32Type>("part.d_2").unwrap(),
-    );
+    let d1 = ntuple.primitive::<Float32Type>("part.d_1").unwrap();
     for i in 0..d.len() {
-        assert!((d[i] - (d0[i] + d1[i] + d2[i]) / 3.0).abs() < 1e-5);
+        assert!((d[i] - (d0[i] + d1[i]) / 2.0).abs() < 1e-5);
     }
     assert!(
         d.iter().zip(d0).any(|(a, b)| (a - b).abs() > 1e-4),
-        "three different models"
+        "two different models"
     );
     let mean_d = d.iter().sum::<f32>() / d.len() as f32;
     assert!(mean_d > 0.5, "mean D of triggered hh4b events {mean_d}");

@@ -13,11 +13,7 @@ fn model(name: &str) -> PathBuf {
         .join(name)
 }
 
-const PART_MODELS: [&str; 3] = [
-    "part_toy_seed1.onnx",
-    "part_toy_seed2.onnx",
-    "part_toy_seed3.onnx",
-];
+const PART_MODELS: [&str; 2] = ["part_toy_seed1.onnx", "part_toy_seed2.onnx"];
 
 /// Runs `m` on a batch of two events of `p` particles with smooth, non-trivial inputs and
 /// returns the output rows.
