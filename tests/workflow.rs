@@ -122,6 +122,17 @@ fn check_main_job_outputs(out: &Path, t: &str) {
         );
         if let Some(kept) = column(row, "hh4b_kept_by_resolved") {
             assert!((kept - target).abs() < 0.01, "{csv}");
+            // the error is the root of the events kept by exactly one of the two: at least
+            // their difference and at most their sum
+            let (by_d, by_r) = (
+                column(row, "qcd_kept_by_d").unwrap(),
+                column(row, "qcd_kept_by_resolved").unwrap(),
+            );
+            let error = column(row, "difference_error").unwrap();
+            assert!(
+                error >= (by_r - by_d).abs().sqrt() - 0.05 && error <= (by_r + by_d).sqrt() + 0.05,
+                "{csv}"
+            );
         }
     }
     // Every plot the report links exists.
