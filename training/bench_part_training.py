@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Training speed of the toy ParT (training/part_mass_net.py) on this CPU: events/s of full
-training steps (forward, both losses, backward, AdamW), matmul FLOP per training event
+training steps (forward, the training losses, backward, AdamW), matmul FLOP per training event
 (torch's FlopCounterMode; elementwise work is not counted), the fraction of the CPU's peak
 that makes, and a profile of where the time goes.
 
@@ -22,7 +22,8 @@ from torch.profiler import ProfilerActivity, profile
 from torch.utils.flop_counter import FlopCounterMode
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from part_mass_net import MassParT, particle_loss  # noqa: E402
+from part_mass_net import MassParT  # noqa: E402
+from train_part import TrainingData, losses  # noqa: E402
 
 
 def main():
@@ -36,18 +37,19 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     with np.load(args.data) as z:
-        b = args.batch_size
-        x = [torch.from_numpy(z[k][:b]) for k in ("pf_features", "pf_vectors", "pf_mask")]
-        label = torch.from_numpy(z["truth_label"][:b])
-        truth = torch.from_numpy(z["particle_truth"][:b].astype(np.int64))
+        batch = {k: torch.from_numpy(z[k][: args.batch_size]) for k in TrainingData.KEYS}
+    for k in ("particle_truth", "particle_boson"):
+        batch[k] = batch[k].long()
     model = MassParT()
     opt = torch.optim.AdamW(model.parameters(), 1e-3)
 
+    def loss():
+        nll, part, *_ = losses(model, batch, 1.0)
+        return (nll + part).mean()
+
     def step():
-        log_probs, particle_logits, _ = model(*x)
-        loss = -log_probs.gather(1, label[:, None]).mean() + particle_loss(particle_logits, truth, x[1], x[2]).mean()
         opt.zero_grad()
-        loss.backward()
+        loss().backward()
         opt.step()
 
     step()
@@ -56,8 +58,7 @@ def main():
         step()
     per_s = args.batch_size * args.steps / (time.perf_counter() - t0)
     with FlopCounterMode(display=False) as flops:
-        log_probs, particle_logits, _ = model(*x)
-        (-log_probs.gather(1, label[:, None]).mean() + particle_loss(particle_logits, truth, x[1], x[2]).mean()).backward()
+        loss().backward()
     per_event = flops.get_total_flops() / args.batch_size
     fraction = per_s * per_event / (args.threads * args.peak_gflops * 1e9)
     print(f"threads {args.threads}, batch {args.batch_size}, 128 particles: {per_s:.1f} training events/s "
