@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use hh4b_framework::anchors::{absolute, shown};
 use hh4b_framework::executor::{RunOptions, RunSummary, run};
 use hh4b_framework::report::Table;
+use hh4b_framework::shard::Shard;
 use hh4b_framework::workflow::is_workflow;
 use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
 use hh4b_yields::queries::NamedResult;
@@ -14,6 +15,7 @@ use std::process::ExitCode;
 mod btag_wp_cli;
 mod inspect_cli;
 mod model_bench_cli;
+mod shard_cli;
 mod stats_cli;
 mod workflow_cli;
 mod workflow_report;
@@ -47,6 +49,25 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// No progress bar and no report tables (the JSON reports are still written).
+        #[arg(long)]
+        quiet: bool,
+        /// Run only the I-th of N disjoint parts of the source's events, into
+        /// <out>/shard-I-of-N; `hh4b merge` makes the N into what one run makes.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<Shard>,
+        /// The pass of a workflow that --shard runs (each pass is split on its own, after
+        /// the one before is merged).
+        #[arg(long, requires = "shard")]
+        pass: Option<String>,
+    },
+    /// Merges the shards of a job (or of a workflow's pass) into what one unsharded run
+    /// would have written, refusing missing, duplicate, failed or mismatched shards.
+    Merge {
+        /// The job's (or pass's) output directory: where the merged outputs go.
+        out: PathBuf,
+        /// Shard directories (default: every shard-I-of-N in OUT).
+        shards: Vec<PathBuf>,
+        /// No report tables.
         #[arg(long)]
         quiet: bool,
     },
@@ -153,9 +174,14 @@ fn execute(command: Command) -> Result<()> {
             mut set,
             out,
             quiet,
+            shard,
+            pass,
         } => {
             set.extend(threads.map(|t| format!("process.threads={t}")));
             set.extend(max_events.map(|m| format!("process.max_events={m}")));
+            if let Some(shard) = shard {
+                return shard_cli::run_shard(&config, out, &set, pass.as_deref(), shard, quiet);
+            }
             if is_workflow(&config) {
                 return workflow_cli::run(&config, out, &set, quiet);
             }
@@ -180,6 +206,7 @@ fn execute(command: Command) -> Result<()> {
             println!("{}: OK", path.display());
             Ok(())
         }
+        Command::Merge { out, shards, quiet } => shard_cli::merge_shards(&out, shards, quiet),
         Command::Describe { r#type } => describe(r#type.as_deref()),
         Command::Stats { command } => stats_cli::execute(command),
         Command::Inspect { file, events, tree } => inspect_cli::inspect(&file, &tree, events),
@@ -247,11 +274,17 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<R
         &RunOptions {
             progress: !quiet,
             no_report_files: one_off,
+            ..Default::default()
         },
     )?;
-    if one_off {
-        return Ok(summary);
+    if !one_off {
+        print_summary(&summary, quiet);
     }
+    Ok(summary)
+}
+
+/// The end of a job: its reports (a line when quiet) and the files it wrote.
+fn print_summary(summary: &RunSummary, quiet: bool) {
     if quiet {
         println!(
             "{} events, {:.0} events/s",
@@ -264,7 +297,6 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<R
     for f in &summary.files {
         println!("wrote {}", shown(f).display());
     }
-    Ok(summary)
 }
 
 fn generate(process: &str, events: u64, seed: u64, output: &Path, threads: usize) -> Result<()> {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 /// The output directory of a workflow, absolute: `--out`, else `out/<name>` in the working
 /// directory (docs/ARCHITECTURE.md, "Relative paths").
-fn output_dir(path: &Path, out: Option<PathBuf>) -> Result<PathBuf> {
+pub(crate) fn output_dir(path: &Path, out: Option<PathBuf>) -> Result<PathBuf> {
     let out = match out {
         Some(out) => out,
         // The name is in the header; reading the passes needs the directory first.

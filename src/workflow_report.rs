@@ -131,6 +131,7 @@ mod tests {
                 out.join("infer/plane.png"),
                 out.join("infer/ntuple.parquet"),
             ],
+            shard_state: None,
         };
         let results = vec![NamedResult {
             name: "roc".into(),

@@ -23,6 +23,7 @@ pub mod params;
 mod progress;
 pub mod registry;
 pub mod report;
+pub mod shard;
 pub mod workflow;
 
 pub use batch::EventBatch;

@@ -222,6 +222,14 @@ impl Source for MappedSource {
         self.inner.origin()
     }
 
+    fn parts(&self) -> Option<Vec<u64>> {
+        self.inner.parts()
+    }
+
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        self.inner.keep_parts(parts)
+    }
+
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
         let Some(pending) = self.inner.next_batch(max_rows)? else {
             return Ok(None);

@@ -9,6 +9,7 @@ use crate::error::ModuleError;
 use arrow::array::{ArrayRef, BooleanArray, RecordBatch};
 use arrow::datatypes::SchemaRef;
 use schemars::JsonSchema;
+use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::any::Any;
 use std::path::{Path, PathBuf};
@@ -74,6 +75,7 @@ pub trait Configurable: Sized {
 /// A batch the source has read or planned; decoding may be deferred to a worker thread.
 pub struct PendingBatch {
     rows: usize,
+    part: usize,
     work: Box<dyn FnOnce() -> Result<RecordBatch, ModuleError> + Send>,
 }
 
@@ -82,6 +84,7 @@ impl PendingBatch {
     pub fn ready(batch: RecordBatch) -> Self {
         PendingBatch {
             rows: batch.num_rows(),
+            part: 0,
             work: Box::new(move || Ok(batch)),
         }
     }
@@ -93,8 +96,14 @@ impl PendingBatch {
     ) -> Self {
         PendingBatch {
             rows,
+            part: 0,
             work: Box::new(work),
         }
+    }
+
+    /// The same batch, said to hold events of part `part` of the source ([`Source::parts`]).
+    pub fn in_part(self, part: usize) -> Self {
+        PendingBatch { part, ..self }
     }
 
     /// The same batch passed through `f` once decoded (on the worker that decodes it).
@@ -105,6 +114,7 @@ impl PendingBatch {
         let work = self.work;
         PendingBatch {
             rows: self.rows,
+            part: self.part,
             work: Box::new(move || work().and_then(f)),
         }
     }
@@ -112,6 +122,12 @@ impl PendingBatch {
     /// The number of events it holds.
     pub fn rows(&self) -> usize {
         self.rows
+    }
+
+    /// The part of the source its events belong to ([`Source::parts`]; 0 for a source
+    /// that has none).
+    pub fn part(&self) -> usize {
+        self.part
     }
 
     /// Decodes the batch and checks that it holds the promised number of events.
@@ -143,6 +159,24 @@ pub trait Source: Send {
     /// Batch boundaries must not depend on the thread count: they are part of what makes
     /// outputs identical for any number of threads.
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError>;
+
+    /// The parts its events fall into, in order: the units a job is split into shards by
+    /// (`hh4b run --shard I/N`), with the events of each (an estimate where events are
+    /// filtered as they are read; it only balances the shards). A batch never spans two
+    /// parts, and a part's events and batches are the same whichever other parts are read.
+    /// `None` (the default): the source cannot be split.
+    fn parts(&self) -> Option<Vec<u64>> {
+        None
+    }
+
+    /// From now on delivers only the events of `parts` (a range of [`Source::parts`]), as the
+    /// whole source would deliver them; batches keep their parts' numbers.
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        let _ = parts;
+        Err(ModuleError::batch(
+            "this source cannot be split into shards",
+        ))
+    }
 }
 
 /// Adds product columns; a pure function of each event's consumed columns.
@@ -168,10 +202,13 @@ pub trait Filter: Send + Sync {
 /// Accumulates a summary of the events, per batch, merged in input order at the end.
 ///
 /// Each batch is filled into a fresh accumulator on a worker thread and the accumulators are
-/// merged in input order, so floating-point sums do not depend on the thread count.
+/// merged in input order: those of one part of the source ([`Source::parts`]) first, then
+/// the parts' in order. So floating-point sums depend neither on the thread count nor on how
+/// the job is split into shards, whose parts' accumulators are saved (serialized) and merged
+/// by `hh4b merge` in the same order.
 pub trait Analyzer: Send + Sync {
     /// What it accumulates.
-    type Acc: Send + 'static;
+    type Acc: Send + Serialize + DeserializeOwned + 'static;
     /// The columns it reads.
     fn consumes(&self) -> Vec<ColumnSpec>;
     /// An empty accumulator.
@@ -194,6 +231,18 @@ pub trait Output: Send {
     fn commit(&mut self) -> Result<Vec<PathBuf>, ModuleError>;
     /// Removes whatever was written (the job failed).
     fn abort(&mut self);
+
+    /// Merging shards (`hh4b merge`): appends the events of `file`, which this output wrote
+    /// as `relative` (to its output directory) in one shard. Called for every shard in order,
+    /// between [`Output::open`] and [`Output::commit`], so that the merged files are what one
+    /// unsharded job would have written.
+    fn append_shard_file(&mut self, file: &Path, relative: &Path) -> Result<(), ModuleError> {
+        let _ = relative;
+        Err(ModuleError::batch(format!(
+            "cannot merge {}: this output does not support shards",
+            file.display()
+        )))
+    }
 }
 
 /// An analyzer with its accumulator type erased, as the schedule holds it.
@@ -203,6 +252,10 @@ pub(crate) trait DynAnalyzer: Send + Sync {
     fn fill(&self, acc: &mut (dyn Any + Send), events: &EventBatch) -> Result<(), ModuleError>;
     fn merge(&self, acc: &mut (dyn Any + Send), other: Box<dyn Any + Send>);
     fn finish(&self, acc: Box<dyn Any + Send>) -> Result<Vec<PathBuf>, ModuleError>;
+    /// The accumulator as bytes, for a shard's saved state.
+    fn save(&self, acc: &(dyn Any + Send)) -> Result<Vec<u8>, ModuleError>;
+    /// An accumulator from [`DynAnalyzer::save`]'s bytes.
+    fn load(&self, bytes: &[u8]) -> Result<Box<dyn Any + Send>, ModuleError>;
 }
 
 impl<A: Analyzer> DynAnalyzer for A {
@@ -228,5 +281,23 @@ impl<A: Analyzer> DynAnalyzer for A {
             .downcast::<A::Acc>()
             .map_err(|_| ModuleError::batch("internal: accumulator of another analyzer"))?;
         Analyzer::finish(self, *acc)
+    }
+    fn save(&self, acc: &(dyn Any + Send)) -> Result<Vec<u8>, ModuleError> {
+        let acc = acc
+            .downcast_ref::<A::Acc>()
+            .ok_or_else(|| ModuleError::batch("internal: accumulator of another analyzer"))?;
+        bincode::serde::encode_to_vec(acc, bincode::config::standard())
+            .map_err(|e| ModuleError::batch(format!("cannot save the accumulator: {e}")))
+    }
+    fn load(&self, bytes: &[u8]) -> Result<Box<dyn Any + Send>, ModuleError> {
+        let (acc, read): (A::Acc, usize) =
+            bincode::serde::decode_from_slice(bytes, bincode::config::standard())
+                .map_err(|e| ModuleError::batch(format!("a saved accumulator: {e}")))?;
+        if read != bytes.len() {
+            return Err(ModuleError::batch(
+                "a saved accumulator has trailing bytes (another analyzer's?)",
+            ));
+        }
+        Ok(Box::new(acc))
     }
 }

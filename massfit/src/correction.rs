@@ -102,7 +102,7 @@ fn bin(edges: &[f64], v: f64) -> usize {
 
 /// Accumulates events for a [`Correction`]: the weighted Δ histogram of the estimates per
 /// (D, M) bin, and the weighted sum of the events' grids per D bin.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CorrectionBuilder {
     binning: CorrectionBinning,
     source: Vec<f64>,

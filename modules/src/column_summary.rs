@@ -22,7 +22,7 @@ pub struct ColumnSummaryParams {
 }
 
 /// Summary of one column.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Moments {
     /// Events with a value.
     pub entries: u64,

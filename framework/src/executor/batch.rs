@@ -18,6 +18,8 @@ pub(crate) struct Processed {
     /// Per end module: an analyzer's accumulator for this batch.
     pub accumulators: Vec<Option<Box<dyn Any + Send>>>,
     pub stats: BatchStats,
+    /// The part of the source its events belong to.
+    pub part: usize,
 }
 
 /// The state of one batch while its paths run.
@@ -147,6 +149,7 @@ impl<'s> BatchRun<'s> {
             output_rows,
             accumulators,
             stats: self.stats,
+            part: 0,
         })
     }
 

@@ -1,9 +1,10 @@
 //! The in-order stage: writes outputs, merges accumulators and adds up counters and timings.
 
 use super::batch::Processed;
+use super::state::{SavedPart, ShardState, TimingState};
 use super::stats::{StepCount, Timing};
 use crate::error::FrameworkError;
-use crate::job::{EndKind, Schedule};
+use crate::job::{EndKind, EndModule, Schedule};
 use crate::module::Output;
 use crate::report::{
     EndModuleReport, ModuleInPath, ModuleTime, PathReport, TimeReport, TrigReport,
@@ -36,6 +37,32 @@ impl TimingTotal {
         self.nanos += t.nanos;
         if let Some(h) = &mut self.per_event {
             for &(ns, n) in &t.samples {
+                h.saturating_record_n(ns, n);
+            }
+        }
+    }
+
+    fn state(&self) -> TimingState {
+        TimingState {
+            calls: self.calls,
+            events: self.events,
+            nanos: self.nanos,
+            per_event: self
+                .per_event
+                .iter()
+                .flat_map(|h| h.iter_recorded())
+                .map(|v| (v.value_iterated_to(), v.count_at_value()))
+                .collect(),
+        }
+    }
+
+    /// Adds a shard's timing: its histogram's values fall in the same buckets again.
+    fn add_state(&mut self, t: &TimingState) {
+        self.calls += t.calls;
+        self.events += t.events;
+        self.nanos += t.nanos;
+        if let Some(h) = &mut self.per_event {
+            for &(ns, n) in &t.per_event {
                 h.saturating_record_n(ns, n);
             }
         }
@@ -81,7 +108,12 @@ pub(crate) struct Collector {
     end_events: Vec<u64>,
     timing: Vec<TimingTotal>,
     source: TimingTotal,
+    /// Per end module: the analyzers' accumulators of the parts closed so far, merged.
     accumulators: Vec<Option<Box<dyn Any + Send>>>,
+    /// The part being filled, and its accumulators (per end module).
+    part: Option<(usize, Vec<Option<Box<dyn Any + Send>>>)>,
+    /// In a shard: each closed part's accumulators, saved instead of merged.
+    saved: Option<Vec<SavedPart>>,
 }
 
 impl Collector {
@@ -101,6 +133,51 @@ impl Collector {
                 .collect(),
             source: TimingTotal::new(),
             accumulators: (0..s.end_modules.len()).map(|_| None).collect(),
+            part: None,
+            saved: None,
+        }
+    }
+
+    /// Saves each part's accumulators (for [`Collector::save`]) instead of merging them.
+    pub fn save_parts(&mut self) {
+        self.saved = Some(Vec::new());
+    }
+
+    /// Ends the part being filled: its accumulators are merged into the job's (or saved).
+    fn close_part(&mut self, s: &Schedule) -> Result<(), FrameworkError> {
+        let Some((part, accumulators)) = self.part.take() else {
+            return Ok(());
+        };
+        if let Some(saved) = &mut self.saved {
+            let mut bytes = Vec::with_capacity(accumulators.len());
+            for (m, acc) in s.end_modules.iter().zip(&accumulators) {
+                bytes.push(match (&m.kind, acc) {
+                    (EndKind::Analyzer(a), Some(acc)) => {
+                        Some(a.save(acc.as_ref()).map_err(|e| end_module_error(m, e))?)
+                    }
+                    _ => None,
+                });
+            }
+            saved.push(SavedPart {
+                part,
+                accumulators: bytes,
+            });
+            return Ok(());
+        }
+        for (i, acc) in accumulators.into_iter().enumerate() {
+            self.merge_into_job(s, i, acc);
+        }
+        Ok(())
+    }
+
+    /// Merges one part's accumulator of end module `i` into the job's.
+    fn merge_into_job(&mut self, s: &Schedule, i: usize, acc: Option<Box<dyn Any + Send>>) {
+        let (EndKind::Analyzer(a), Some(acc)) = (&s.end_modules[i].kind, acc) else {
+            return;
+        };
+        match &mut self.accumulators[i] {
+            Some(total) => a.merge(total.as_mut(), acc),
+            slot @ None => *slot = Some(acc),
         }
     }
 
@@ -111,6 +188,13 @@ impl Collector {
         p: Processed,
         outputs: &mut [Box<dyn Output>],
     ) -> Result<u64, FrameworkError> {
+        if self.part.as_ref().is_some_and(|(part, _)| *part != p.part) {
+            self.close_part(s)?;
+        }
+        let part = &mut self
+            .part
+            .get_or_insert_with(|| (p.part, (0..s.end_modules.len()).map(|_| None).collect()))
+            .1;
         for (i, (rows, acc)) in p.output_rows.into_iter().zip(p.accumulators).enumerate() {
             let m = &s.end_modules[i];
             match (&m.kind, rows, acc) {
@@ -128,7 +212,7 @@ impl Collector {
                     t.record(start.elapsed(), 0);
                     self.timing[s.nodes.len() + i].add(&t);
                 }
-                (EndKind::Analyzer(a), _, Some(acc)) => match &mut self.accumulators[i] {
+                (EndKind::Analyzer(a), _, Some(acc)) => match &mut part[i] {
                     Some(total) => a.merge(total.as_mut(), acc),
                     slot @ None => *slot = Some(acc),
                 },
@@ -156,20 +240,108 @@ impl Collector {
         Ok(st.events)
     }
 
+    /// What a shard saves: counters, timings, its parts' accumulators and its outputs' files
+    /// (`outputs`, per end module).
+    pub fn save(
+        mut self,
+        s: &Schedule,
+        wall_seconds: f64,
+        outputs: Vec<Vec<PathBuf>>,
+    ) -> Result<ShardState, FrameworkError> {
+        self.close_part(s)?;
+        Ok(ShardState {
+            events: self.events,
+            skipped: self.skipped,
+            steps: self.steps,
+            paths: self.paths,
+            end_events: self.end_events,
+            timing: self.timing.iter().map(TimingTotal::state).collect(),
+            source: self.source.state(),
+            wall_seconds,
+            parts: self.saved.unwrap_or_default(),
+            outputs,
+        })
+    }
+
+    /// What the shards, in order, gathered together: counters summed, timing histograms
+    /// merged, and every part's accumulators merged in part order, as one job merges them.
+    pub fn from_states<'a>(
+        s: &Schedule,
+        states: impl IntoIterator<Item = &'a ShardState>,
+    ) -> Result<Self, FrameworkError> {
+        let mut c = Collector::new(s);
+        let mut last_part = None;
+        for (k, st) in states.into_iter().enumerate() {
+            let fits = st.steps.len() == c.steps.len()
+                && st
+                    .steps
+                    .iter()
+                    .zip(&c.steps)
+                    .all(|(a, b)| a.len() == b.len())
+                && st.end_events.len() == c.end_events.len()
+                && st.timing.len() == c.timing.len()
+                && st
+                    .parts
+                    .iter()
+                    .all(|p| p.accumulators.len() == c.end_events.len());
+            if !fits {
+                return Err(FrameworkError::Io(format!(
+                    "shard {} was run with other paths or modules than this config has",
+                    k + 1
+                )));
+            }
+            c.events += st.events;
+            c.skipped += st.skipped;
+            for (total, shard) in c.steps.iter_mut().zip(&st.steps) {
+                total.iter_mut().zip(shard).for_each(|(t, b)| t.add(*b));
+            }
+            c.paths
+                .iter_mut()
+                .zip(&st.paths)
+                .for_each(|(t, b)| t.add(*b));
+            c.end_events
+                .iter_mut()
+                .zip(&st.end_events)
+                .for_each(|(t, b)| *t += b);
+            c.timing
+                .iter_mut()
+                .zip(&st.timing)
+                .for_each(|(t, b)| t.add_state(b));
+            c.source.add_state(&st.source);
+            for part in &st.parts {
+                if last_part.is_some_and(|last| part.part <= last) {
+                    return Err(FrameworkError::Io(format!(
+                        "shard {} holds part {} of the source, which an earlier shard holds too",
+                        k + 1,
+                        part.part
+                    )));
+                }
+                last_part = Some(part.part);
+                for (i, bytes) in part.accumulators.iter().enumerate() {
+                    let m = &s.end_modules[i];
+                    let acc = match (&m.kind, bytes) {
+                        (EndKind::Analyzer(a), Some(bytes)) => {
+                            Some(a.load(bytes).map_err(|e| end_module_error(m, e))?)
+                        }
+                        _ => None,
+                    };
+                    c.merge_into_job(s, i, acc);
+                }
+            }
+        }
+        Ok(c)
+    }
+
     /// Lets every analyzer write its result; returns the files written.
     pub fn finish_analyzers(&mut self, s: &Schedule) -> Result<Vec<PathBuf>, FrameworkError> {
+        self.close_part(s)?;
         let mut files = Vec::new();
         for (i, m) in s.end_modules.iter().enumerate() {
             if let EndKind::Analyzer(a) = &m.kind {
                 let acc = self.accumulators[i]
                     .take()
                     .unwrap_or_else(|| a.new_accumulator());
-                let written = a.finish(acc).map_err(|e| FrameworkError::Module {
-                    label: m.label.clone(),
-                    type_name: m.type_name.clone(),
-                    event: None,
-                    error: e,
-                })?;
+                let written = a.finish(acc).map_err(|e| end_module_error(m, e))?;
                 files.extend(written);
             }
         }
@@ -254,5 +426,15 @@ impl Collector {
             modules,
         };
         (trig, time)
+    }
+}
+
+/// An end module's error, without an event.
+fn end_module_error(m: &EndModule, e: crate::error::ModuleError) -> FrameworkError {
+    FrameworkError::Module {
+        label: m.label.clone(),
+        type_name: m.type_name.clone(),
+        event: None,
+        error: e,
     }
 }

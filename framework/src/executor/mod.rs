@@ -10,7 +10,12 @@
 
 mod batch;
 mod collect;
+mod merge;
+mod state;
 mod stats;
+
+pub use merge::{ShardInput, merge};
+pub use state::ShardState;
 
 use crate::atomic_file::write_atomic;
 use crate::batch::EventBatch;
@@ -35,6 +40,9 @@ pub struct RunOptions {
     /// Do not write `trig_report.json` and `time_report.json` (for one-off jobs such as
     /// `hh4b generate`).
     pub no_report_files: bool,
+    /// Run only this shard of the source's events, and save what the analyzers accumulated
+    /// ([`RunSummary::shard_state`]) instead of letting them write their results.
+    pub shard: Option<crate::shard::Shard>,
 }
 
 /// What a finished job leaves behind.
@@ -46,6 +54,8 @@ pub struct RunSummary {
     pub time: TimeReport,
     /// Every file written: outputs, analyzer results and the two reports.
     pub files: Vec<PathBuf>,
+    /// For a shard: what `hh4b merge` needs of it besides its files.
+    pub shard_state: Option<ShardState>,
 }
 
 /// A batch on its way from the reader to a worker.
@@ -70,11 +80,14 @@ enum Message {
 pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError> {
     let Job {
         schedule,
-        source,
+        mut source,
         mut outputs,
         out_dir,
         ..
     } = job;
+    if let Some(shard) = options.shard {
+        keep_shard(&schedule, source.as_mut(), shard)?;
+    }
     let threads = match schedule.process.threads {
         0 => available_cores(),
         n => n,
@@ -110,6 +123,9 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     let progress = crate::progress::Progress::new(options.progress, total);
     let start = Instant::now();
     let mut collector = Collector::new(&schedule);
+    if options.shard.is_some() {
+        collector.save_parts();
+    }
     let result = stream(
         &schedule,
         source,
@@ -124,36 +140,102 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
         outputs.iter_mut().for_each(|o| o.abort());
         return Err(e);
     }
-    let mut files = Vec::new();
+    let written = commit_outputs(&schedule, &mut outputs)?;
+    let mut files: Vec<PathBuf> = written.iter().flatten().cloned().collect();
+    let (trig, time) = collector.reports(&schedule, wall, threads);
+    let shard_state = match options.shard {
+        Some(_) => {
+            let relative = written
+                .iter()
+                .map(|w| w.iter().map(|f| relative_to(f, &out_dir)).collect())
+                .collect();
+            Some(collector.save(&schedule, wall, relative)?)
+        }
+        // The end of the job's own parallel loops run on the job's cores too.
+        None => {
+            files.extend(pool.install(|| collector.finish_analyzers(&schedule))?);
+            None
+        }
+    };
+    let mut summary = RunSummary {
+        trig,
+        time,
+        files,
+        shard_state,
+    };
+    if !options.no_report_files {
+        write_reports(&out_dir, &mut summary)?;
+    }
+    Ok(summary)
+}
+
+/// Restricts the source to the parts of one shard.
+fn keep_shard(
+    schedule: &Schedule,
+    source: &mut dyn Source,
+    shard: crate::shard::Shard,
+) -> Result<(), FrameworkError> {
+    let source_error = |e: ModuleError| FrameworkError::Source {
+        type_name: schedule.source_label.clone(),
+        error: e,
+    };
+    if schedule.process.max_events.is_some() {
+        return Err(source_error(ModuleError::batch(
+            "max_events and --shard do not go together: a shard's share of the first N events \
+             is not known before they are read (make the source smaller instead)",
+        )));
+    }
+    let parts = source.parts().ok_or_else(|| {
+        source_error(ModuleError::batch(format!(
+            "{} cannot be split into shards",
+            source.origin()
+        )))
+    })?;
+    source.keep_parts(shard.parts(&parts)).map_err(source_error)
+}
+
+/// Commits every output; per end module, the files it wrote (none for an analyzer).
+fn commit_outputs(
+    schedule: &Schedule,
+    outputs: &mut [Box<dyn crate::module::Output>],
+) -> Result<Vec<Vec<PathBuf>>, FrameworkError> {
+    let mut written = Vec::with_capacity(schedule.end_modules.len());
     for m in &schedule.end_modules {
-        if let EndKind::Output(i, _) = &m.kind {
-            let written = outputs[*i].commit().map_err(|e| FrameworkError::Module {
+        written.push(match &m.kind {
+            EndKind::Output(i, _) => outputs[*i].commit().map_err(|e| FrameworkError::Module {
                 label: m.label.clone(),
                 type_name: m.type_name.clone(),
                 event: None,
                 error: e,
-            })?;
-            files.extend(written);
-        }
+            })?,
+            EndKind::Analyzer(_) => Vec::new(),
+        });
     }
-    // The end of the job's own parallel loops run on the job's cores too.
-    files.extend(pool.install(|| collector.finish_analyzers(&schedule))?);
-    let (trig, time) = collector.reports(&schedule, wall, threads);
-    if options.no_report_files {
-        return Ok(RunSummary { trig, time, files });
-    }
+    Ok(written)
+}
+
+/// `path` relative to `dir` (where outputs write; as it is if outside).
+fn relative_to(path: &std::path::Path, dir: &std::path::Path) -> PathBuf {
+    path.strip_prefix(dir).unwrap_or(path).to_path_buf()
+}
+
+/// Writes `trig_report.json` and `time_report.json` into `out_dir`.
+fn write_reports(
+    out_dir: &std::path::Path,
+    summary: &mut RunSummary,
+) -> Result<(), FrameworkError> {
+    let (trig, time) = (&summary.trig, &summary.time);
     for (name, json) in [
         ("trig_report.json", serde_json::to_vec_pretty(&trig)),
         ("time_report.json", serde_json::to_vec_pretty(&time)),
     ] {
         let json = json.map_err(|e| FrameworkError::Io(e.to_string()))?;
         let path = out_dir.join(name);
-        files
-            .push(write_atomic(&path, &json).map_err(|e| {
-                FrameworkError::Io(format!("cannot write {}: {e}", path.display()))
-            })?);
+        let written = write_atomic(&path, &json)
+            .map_err(|e| FrameworkError::Io(format!("cannot write {}: {e}", path.display())))?;
+        summary.files.push(written);
     }
-    Ok(RunSummary { trig, time, files })
+    Ok(())
 }
 
 /// The event loop: a reader thread, one pool job per batch, and the in-order stage on the
@@ -311,12 +393,15 @@ fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError>
         error: e,
     };
     let start = Instant::now();
+    let part = work.pending.part();
     let record_batch = work.pending.materialize().map_err(source_error)?;
     check_schema(&schedule.source_schema, &record_batch).map_err(source_error)?;
     let mut timing = Timing::default();
     timing.record(work.read + start.elapsed(), record_batch.num_rows());
     let batch = EventBatch::from_record_batch(&record_batch);
-    BatchRun::new(schedule, batch, work.first_event, timing).run()
+    let mut processed = BatchRun::new(schedule, batch, work.first_event, timing).run()?;
+    processed.part = part;
+    Ok(processed)
 }
 
 /// A batch must have the columns the source announced, with the same types.

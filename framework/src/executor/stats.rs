@@ -27,7 +27,7 @@ impl Timing {
 }
 
 /// Events seen by one step of a path.
-#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct StepCount {
     pub visited: u64,
     pub passed: u64,

@@ -1,10 +1,10 @@
 //! The TimeReport: where the job spent its time, per module.
 
 use super::table::Table;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Time spent in one module.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ModuleTime {
     /// Module label (`source` for the source).
     pub label: String,
@@ -29,7 +29,7 @@ pub struct ModuleTime {
 }
 
 /// Timing of a whole job.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TimeReport {
     /// Wall-clock time of the event loop in seconds.
     pub wall_seconds: f64,

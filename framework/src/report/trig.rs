@@ -1,10 +1,10 @@
 //! The TrigReport: how many events each path and each module on it saw, passed and failed.
 
 use super::table::Table;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Events through one module of one path.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ModuleInPath {
     /// Module label (with `!` when the path inverts the filter).
     pub label: String,
@@ -21,7 +21,7 @@ pub struct ModuleInPath {
 }
 
 /// Events through one path.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct PathReport {
     /// Path name.
     pub name: String,
@@ -38,7 +38,7 @@ pub struct PathReport {
 }
 
 /// Events seen by an analyzer or output on an end path.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct EndModuleReport {
     /// Module label.
     pub label: String,
@@ -49,7 +49,7 @@ pub struct EndModuleReport {
 }
 
 /// The cut-flow of a whole job.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TrigReport {
     /// Events read from the source.
     pub events_read: u64,

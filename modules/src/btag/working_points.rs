@@ -104,7 +104,7 @@ impl Configurable for BTagWorkingPoints {
 }
 
 /// B scores of the selected jets, by flavour.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Serialize, Deserialize)]
 pub struct FlavourScores {
     /// Scores of b jets.
     pub b: Vec<f32>,

@@ -2,12 +2,13 @@
 //! merges in input order.
 
 use super::axis::Axis;
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 
 /// The contents of one histogram (its axes are the sink's): Σw and Σw² per cell, row-major
 /// with the first axis outermost.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Hist {
     /// Σw per cell.
     pub values: Vec<f64>,
@@ -53,7 +54,7 @@ impl Hist {
 }
 
 /// One histogram per process label, in name order.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProcessHists {
     cells: usize,
     /// The histograms by process.

@@ -11,11 +11,12 @@ use hh4b_framework::arrow::datatypes::{DataType, Field, Schema, SchemaRef};
 use hh4b_framework::atomic_file::AtomicFile;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, Output};
 use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::properties::WriterProperties;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Parameters of [`ParquetOutput`] (the framework adds `select_events` and `columns`).
@@ -48,6 +49,8 @@ fn default_row_group() -> usize {
 /// Writes events to one Parquet file, or one per value of the split column.
 pub struct ParquetOutput {
     path: PathBuf,
+    /// The run's output directory (a merge's files are relative to it).
+    out_dir: PathBuf,
     properties: WriterProperties,
     strip_prefix: Option<String>,
     /// The `{column}` of the file name, when the output is split.
@@ -55,8 +58,72 @@ pub struct ParquetOutput {
     /// The schema as written (renamed, the split column removed).
     written: Option<SchemaRef>,
     /// One writer per file, in the order the files were started.
-    writers: Vec<(PathBuf, ArrowWriter<AtomicFile>)>,
+    writers: Vec<FileWriter>,
+    row_group_size: usize,
     opened: bool,
+}
+
+/// One file being written, and the events not written to it yet.
+///
+/// Events go to the Parquet writer a whole row group at a time, so the file's layout (row
+/// groups, pages) depends only on its rows, not on how they arrived in batches: a merge of
+/// shards (`hh4b merge`) writes the same bytes as the unsharded job.
+struct FileWriter {
+    path: PathBuf,
+    schema: SchemaRef,
+    writer: ArrowWriter<AtomicFile>,
+    pending: Vec<RecordBatch>,
+    pending_rows: usize,
+}
+
+impl FileWriter {
+    /// Takes in `batch`; writes every complete row group of `size` events.
+    fn write(&mut self, batch: &RecordBatch, size: usize) -> Result<(), ModuleError> {
+        if batch.num_rows() == 0 {
+            return Ok(());
+        }
+        self.pending.push(batch.clone());
+        self.pending_rows += batch.num_rows();
+        while self.pending_rows >= size {
+            let all = self.take_pending()?;
+            self.write_now(&all.slice(0, size))?;
+            let rest = all.slice(size, all.num_rows() - size);
+            if rest.num_rows() > 0 {
+                self.pending_rows = rest.num_rows();
+                self.pending.push(rest);
+            }
+        }
+        Ok(())
+    }
+
+    /// The pending events as one batch (and none left pending).
+    fn take_pending(&mut self) -> Result<RecordBatch, ModuleError> {
+        let schema = self.schema.clone();
+        let all = hh4b_framework::arrow::compute::concat_batches(&schema, &self.pending)
+            .map_err(|e| ModuleError::batch(format!("{}: {e}", self.path.display())))?;
+        self.pending.clear();
+        self.pending_rows = 0;
+        Ok(all)
+    }
+
+    fn write_now(&mut self, batch: &RecordBatch) -> Result<(), ModuleError> {
+        self.writer
+            .write(batch)
+            .map_err(|e| writer_error(&self.path, e))
+    }
+
+    /// Writes what is pending and the footer; the file still has its temporary name.
+    fn finish(mut self) -> Result<(PathBuf, AtomicFile), ModuleError> {
+        if self.pending_rows > 0 {
+            let rest = self.take_pending()?;
+            self.write_now(&rest)?;
+        }
+        let file = self
+            .writer
+            .into_inner()
+            .map_err(|e| writer_error(&self.path, e))?;
+        Ok((self.path, file))
+    }
 }
 
 /// The column named by a `{column}` placeholder of `file`, if any.
@@ -100,10 +167,12 @@ impl Configurable for ParquetOutput {
         Ok(ParquetOutput {
             split_by: split_column(&p.file)?,
             path: ctx.output_path(&p.file),
+            out_dir: ctx.out_dir.clone(),
             properties,
             strip_prefix: p.strip_prefix,
             written: None,
             writers: Vec::new(),
+            row_group_size: p.row_group_size,
             opened: false,
         })
     }
@@ -134,7 +203,7 @@ impl ParquetOutput {
 
     /// Writes `batch` (already in the written schema) to the file at `path`, starting it if new.
     fn write_to(&mut self, path: PathBuf, batch: &RecordBatch) -> Result<(), ModuleError> {
-        let k = match self.writers.iter().position(|(p, _)| *p == path) {
+        let k = match self.writers.iter().position(|w| w.path == path) {
             Some(k) => k,
             None => {
                 let fail = |e: &dyn std::fmt::Display| {
@@ -147,12 +216,31 @@ impl ParquetOutput {
                 let writer =
                     ArrowWriter::try_new(file, batch.schema(), Some(self.properties.clone()))
                         .map_err(|e| fail(&e))?;
-                self.writers.push((path, writer));
+                self.writers.push(FileWriter {
+                    path,
+                    schema: batch.schema(),
+                    writer,
+                    pending: Vec::new(),
+                    pending_rows: 0,
+                });
                 self.writers.len() - 1
             }
         };
-        let (path, writer) = &mut self.writers[k];
-        writer.write(batch).map_err(|e| writer_error(path, e))
+        self.writers[k].write(batch, self.row_group_size)
+    }
+
+    /// Whether `path` is a file this output writes: its file, or one of its split files.
+    fn writes(&self, path: &Path) -> bool {
+        let template = self.path.to_string_lossy();
+        let Some(column) = &self.split_by else {
+            return path == self.path;
+        };
+        let placeholder = format!("{{{column}}}");
+        let (head, tail) = template
+            .split_once(placeholder.as_str())
+            .unwrap_or((&template, ""));
+        let path = path.to_string_lossy();
+        path.len() > head.len() + tail.len() && path.starts_with(head) && path.ends_with(tail)
     }
 }
 
@@ -253,9 +341,8 @@ impl Output for ParquetOutput {
         }
         // Every file is finished before any takes its name, so that a failure leaves none.
         let mut files = Vec::with_capacity(self.writers.len());
-        for (path, writer) in self.writers.drain(..) {
-            let file = writer.into_inner().map_err(|e| writer_error(&path, e))?;
-            files.push((path, file));
+        for writer in self.writers.drain(..) {
+            files.push(writer.finish()?);
         }
         files
             .into_iter()
@@ -269,6 +356,31 @@ impl Output for ParquetOutput {
     fn abort(&mut self) {
         // Dropping the writers drops the temporary files.
         self.writers.clear();
+    }
+
+    fn append_shard_file(&mut self, file: &Path, relative: &Path) -> Result<(), ModuleError> {
+        let path = self.out_dir.join(relative);
+        if !self.writes(&path) {
+            return Err(self.fail(format!("{} was not written by this output", file.display())));
+        }
+        let Some(schema) = self.written.clone() else {
+            return Err(self.fail("merged into before it was opened"));
+        };
+        let fail =
+            |e: &dyn std::fmt::Display| ModuleError::batch(format!("{}: {e}", file.display()));
+        let handle = std::fs::File::open(file).map_err(|e| fail(&e))?;
+        let reader = ParquetRecordBatchReaderBuilder::try_new(handle)
+            .map_err(|e| fail(&e))?
+            .build()
+            .map_err(|e| fail(&e))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| fail(&e))?;
+            if batch.schema().fields() != schema.fields() {
+                return Err(fail(&"its columns are not those this output writes"));
+            }
+            self.write_to(path.clone(), &batch)?;
+        }
+        Ok(())
     }
 }
 

@@ -44,11 +44,13 @@ struct InputFile {
 pub struct ParquetSource {
     files: Vec<Arc<InputFile>>,
     schema: SchemaRef,
-    total: u64,
-    /// Position: file, row group, first row not yet handed out.
-    file: usize,
-    row_group: usize,
+    /// Every row group of every file, in order, as (file, row group, rows): the parts.
+    groups: Vec<(usize, usize, usize)>,
+    /// Position: the part, and its first row not yet handed out.
+    group: usize,
     offset: usize,
+    /// One past the last part to read.
+    end: usize,
 }
 
 impl Configurable for ParquetSource {
@@ -70,16 +72,23 @@ impl Configurable for ParquetSource {
             files.push(Arc::new(file));
         }
         let schema = schema.ok_or_else(|| ModuleError::batch("no input files"))?;
-        let total = files
+        let groups: Vec<(usize, usize, usize)> = files
             .iter()
-            .map(|f| f.metadata.metadata().file_metadata().num_rows() as u64)
-            .sum();
+            .enumerate()
+            .flat_map(|(f, file)| {
+                let groups = file.metadata.metadata().row_groups();
+                groups
+                    .iter()
+                    .enumerate()
+                    .map(move |(g, group)| (f, g, group.num_rows() as usize))
+            })
+            .collect();
         Ok(ParquetSource {
             files,
             schema,
-            total,
-            file: 0,
-            row_group: 0,
+            end: groups.len(),
+            groups,
+            group: 0,
             offset: 0,
         })
     }
@@ -171,36 +180,49 @@ impl Source for ParquetSource {
     }
 
     fn total_events(&self) -> Option<u64> {
-        Some(self.total)
+        Some(
+            self.groups[self.group..self.end]
+                .iter()
+                .map(|g| g.2 as u64)
+                .sum(),
+        )
     }
 
     fn origin(&self) -> String {
         origin(self.files.iter().map(|f| f.path.as_path()))
     }
 
+    /// Each row group of each file.
+    fn parts(&self) -> Option<Vec<u64>> {
+        Some(self.groups.iter().map(|g| g.2 as u64).collect())
+    }
+
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        if parts.start > parts.end || parts.end > self.groups.len() {
+            return Err(ModuleError::batch(format!(
+                "parts {parts:?} of {}",
+                self.groups.len()
+            )));
+        }
+        (self.group, self.offset, self.end) = (parts.start, 0, parts.end);
+        Ok(())
+    }
+
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
-        loop {
-            let Some(file) = self.files.get(self.file) else {
-                return Ok(None);
-            };
-            let groups = file.metadata.metadata().row_groups();
-            let Some(group) = groups.get(self.row_group) else {
-                self.file += 1;
-                self.row_group = 0;
-                continue;
-            };
-            let left = group.num_rows() as usize - self.offset;
+        while self.group < self.end {
+            let (f, rg, rows_in_group) = self.groups[self.group];
+            let left = rows_in_group - self.offset;
             if left == 0 {
-                self.row_group += 1;
+                self.group += 1;
                 self.offset = 0;
                 continue;
             }
             let rows = left.min(max_rows);
-            let (file, rg, offset) = (file.clone(), self.row_group, self.offset);
+            let (file, offset, part) = (self.files[f].clone(), self.offset, self.group);
             self.offset += rows;
-            return Ok(Some(PendingBatch::deferred(rows, move || {
-                decode(&file, rg, offset, rows)
-            })));
+            let batch = PendingBatch::deferred(rows, move || decode(&file, rg, offset, rows));
+            return Ok(Some(batch.in_part(part)));
         }
+        Ok(None)
     }
 }

@@ -47,10 +47,11 @@ struct InputFile {
 pub struct RootSource {
     files: Vec<InputFile>,
     schema: SchemaRef,
-    total: u64,
     /// Position: file, first entry not yet handed out.
     file: usize,
     next: u64,
+    /// One past the last file to read.
+    end: usize,
 }
 
 fn error(e: hh4b_rootio::RootError) -> ModuleError {
@@ -104,11 +105,10 @@ impl Configurable for RootSource {
             });
         }
         let schema = schema.ok_or_else(|| ModuleError::batch("no input files"))?;
-        let total = files.iter().map(|f| f.tree.entries()).sum();
         Ok(RootSource {
+            end: files.len(),
             files,
             schema,
-            total,
             file: 0,
             next: 0,
         })
@@ -121,7 +121,28 @@ impl Source for RootSource {
     }
 
     fn total_events(&self) -> Option<u64> {
-        Some(self.total)
+        Some(
+            self.files[self.file..self.end]
+                .iter()
+                .map(|f| f.tree.entries())
+                .sum(),
+        )
+    }
+
+    /// Each file.
+    fn parts(&self) -> Option<Vec<u64>> {
+        Some(self.files.iter().map(|f| f.tree.entries()).collect())
+    }
+
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        if parts.start > parts.end || parts.end > self.files.len() {
+            return Err(ModuleError::batch(format!(
+                "parts {parts:?} of {}",
+                self.files.len()
+            )));
+        }
+        (self.file, self.next, self.end) = (parts.start, 0, parts.end);
+        Ok(())
     }
 
     fn origin(&self) -> String {
@@ -129,10 +150,8 @@ impl Source for RootSource {
     }
 
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
-        loop {
-            let Some(file) = self.files.get(self.file) else {
-                return Ok(None);
-            };
+        while self.file < self.end {
+            let (part, file) = (self.file, &self.files[self.file]);
             let left = file.tree.entries() - self.next;
             if left == 0 {
                 self.file += 1;
@@ -145,10 +164,12 @@ impl Source for RootSource {
             let rows = (end - self.next) as usize;
             let (tree, columns, start) = (file.tree.clone(), file.columns.clone(), self.next);
             self.next += rows as u64;
-            return Ok(Some(PendingBatch::deferred(rows, move || {
+            let batch = PendingBatch::deferred(rows, move || {
                 tree.read(&columns, start, rows).map_err(error)
-            })));
+            });
+            return Ok(Some(batch.in_part(part)));
         }
+        Ok(None)
     }
 }
 

@@ -29,6 +29,14 @@ pub struct ToySourceParams {
     /// Number of the first event (to continue a sample with the same seed).
     #[serde(default)]
     pub first_event: u64,
+    /// Generated events per part of a sample: the unit a job is split into shards by
+    /// (`hh4b run --shard I/N`); batches restart at each part's first event.
+    #[serde(default = "default_part_events")]
+    pub part_events: u64,
+}
+
+fn default_part_events() -> u64 {
+    65536
 }
 
 /// One process of a several-process [`ToySource`].
@@ -53,10 +61,12 @@ fn default_seed() -> u64 {
     1
 }
 
-/// One process's stretch of events: a generator, the event numbers still to hand out and the
-/// generator-level filter.
+/// One part of a process's events ([`Source::parts`]): a generator, the event numbers still
+/// to hand out and the generator-level filter.
 struct Stretch {
     generator: Arc<Generator>,
+    /// The event numbers it generates (before the filter).
+    generated: u64,
     next: u64,
     end: u64,
     min_parton_ht: Option<f64>,
@@ -78,11 +88,12 @@ impl Stretch {
 
 /// Generates toy events, one process after the other.
 pub struct ToySource {
+    /// Every sample's parts, in order.
     stretches: Vec<Stretch>,
-    /// The stretch now being handed out.
+    /// The part now being handed out.
     current: usize,
-    /// Events it will give, unless a sample is filtered.
-    events: Option<u64>,
+    /// One past the last part to hand out.
+    end: usize,
 }
 
 /// Reads a process name, suggesting the nearest on a typo.
@@ -117,13 +128,13 @@ impl Configurable for ToySource {
                 ));
             }
         };
-        let mut stretches = Vec::with_capacity(samples.len());
+        if p.part_events == 0 {
+            return Err(ModuleError::batch("part_events must be at least 1"));
+        }
+        let mut stretches: Vec<Stretch> = Vec::new();
         for s in &samples {
             let process = parse_process(&s.process)?;
-            if stretches
-                .iter()
-                .any(|t: &Stretch| t.generator.process() == process)
-            {
+            if stretches.iter().any(|t| t.generator.process() == process) {
                 return Err(ModuleError::batch(format!(
                     "process '{}' is listed twice in samples",
                     s.process
@@ -142,22 +153,24 @@ impl Configurable for ToySource {
                     s.process
                 )));
             }
-            stretches.push(Stretch {
-                generator: Arc::new(Generator::new(process, p.seed)),
-                next: p.first_event,
-                end,
-                min_parton_ht: s.min_parton_ht,
-            });
+            let generator = Arc::new(Generator::new(process, p.seed));
+            let mut next = p.first_event;
+            while next < end {
+                let part_end = end.min(next.saturating_add(p.part_events));
+                stretches.push(Stretch {
+                    generator: generator.clone(),
+                    generated: part_end - next,
+                    next,
+                    end: part_end,
+                    min_parton_ht: s.min_parton_ht,
+                });
+                next = part_end;
+            }
         }
-        // A filtered sample's kept events are known only once generated.
-        let events = samples
-            .iter()
-            .map(|s| s.min_parton_ht.is_none().then_some(s.events))
-            .sum();
         Ok(ToySource {
+            end: stretches.len(),
             stretches,
             current: 0,
-            events,
         })
     }
 }
@@ -171,13 +184,35 @@ impl Source for ToySource {
         Generator::schema()
     }
 
+    /// A filtered sample's kept events are known only once generated.
     fn total_events(&self) -> Option<u64> {
-        self.events
+        self.stretches[self.current..self.end]
+            .iter()
+            .map(|s| s.min_parton_ht.is_none().then_some(s.generated))
+            .sum()
+    }
+
+    /// Each sample in blocks of `part_events` generated events.
+    fn parts(&self) -> Option<Vec<u64>> {
+        Some(self.stretches.iter().map(|s| s.generated).collect())
+    }
+
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        if parts.start > parts.end || parts.end > self.stretches.len() {
+            return Err(ModuleError::batch(format!(
+                "parts {parts:?} of {}",
+                self.stretches.len()
+            )));
+        }
+        (self.current, self.end) = (parts.start, parts.end);
+        Ok(())
     }
 
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
-        // A batch never spans two processes.
-        while let Some(stretch) = self.stretches.get_mut(self.current) {
+        // A batch never spans two parts (so never two processes).
+        while self.current < self.end {
+            let part = self.current;
+            let stretch = &mut self.stretches[part];
             if let Some(min_parton_ht) = stretch.min_parton_ht {
                 let kept = stretch.next_kept(min_parton_ht, max_rows);
                 if kept.is_empty() {
@@ -185,9 +220,10 @@ impl Source for ToySource {
                     continue;
                 }
                 let generator = stretch.generator.clone();
-                return Ok(Some(PendingBatch::deferred(kept.len(), move || {
+                let batch = PendingBatch::deferred(kept.len(), move || {
                     generator.generate_events(&kept).map_err(toy_error)
-                })));
+                });
+                return Ok(Some(batch.in_part(part)));
             }
             let rows = (stretch.end - stretch.next).min(max_rows as u64) as usize;
             if rows == 0 {
@@ -196,9 +232,10 @@ impl Source for ToySource {
             }
             let (generator, first) = (stretch.generator.clone(), stretch.next);
             stretch.next += rows as u64;
-            return Ok(Some(PendingBatch::deferred(rows, move || {
+            let batch = PendingBatch::deferred(rows, move || {
                 generator.generate_batch(first, rows).map_err(toy_error)
-            })));
+            });
+            return Ok(Some(batch.in_part(part)));
         }
         Ok(None)
     }
@@ -226,6 +263,43 @@ mod tests {
             out.push((process.value(0).to_string(), event.value(0), b.num_rows()));
         }
         out
+    }
+
+    /// (part, first event number, rows) of every batch of `source`.
+    fn parts_read(mut source: ToySource, max_rows: usize) -> Vec<(usize, i64, usize)> {
+        let mut out = Vec::new();
+        while let Some(pending) = source.next_batch(max_rows).unwrap() {
+            let part = pending.part();
+            let b = pending.materialize().unwrap();
+            let event = b
+                .column_by_name("event")
+                .unwrap()
+                .as_primitive::<Int64Type>();
+            out.push((part, event.value(0), b.num_rows()));
+        }
+        out
+    }
+
+    #[test]
+    fn parts_split_each_sample_and_shards_read_them_as_the_whole_job_does() {
+        let params = "part_events = 5\nsamples = [{ process = 'hh4b', events = 12 }, \
+                      { process = 'qcd', events = 30, min_parton_ht = 200.0 }]";
+        let source: ToySource = configure(params).unwrap();
+        assert_eq!(source.parts(), Some(vec![5, 5, 2, 5, 5, 5, 5, 5, 5]));
+        let whole = parts_read(source, 4);
+        assert_eq!(&whole[..4], &[(0, 0, 4), (0, 4, 1), (1, 5, 4), (1, 9, 1)]);
+        let mut pieces = Vec::new();
+        for range in [0..2, 2..6, 6..9] {
+            let mut source: ToySource = configure(params).unwrap();
+            source.keep_parts(range).unwrap();
+            pieces.extend(parts_read(source, 4));
+        }
+        assert_eq!(pieces, whole);
+        let refusal = refused::<ToySource>("process = 'qcd'\nevents = 3\npart_events = 0");
+        assert!(
+            refusal.iter().any(|m| m.contains("part_events")),
+            "{refusal:?}"
+        );
     }
 
     #[test]

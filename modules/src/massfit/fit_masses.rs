@@ -83,6 +83,7 @@ pub fn fit_masses(
         &RunOptions {
             progress,
             no_report_files: true,
+            ..Default::default()
         },
     )?;
     Ok(FitMassesSummary {
