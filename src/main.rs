@@ -17,6 +17,7 @@ mod inspect_cli;
 mod model_bench_cli;
 mod shard_cli;
 mod stats_cli;
+mod submit_cli;
 mod workflow_cli;
 mod workflow_report;
 mod yields_cli;
@@ -71,6 +72,9 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Submits a job or workflow to a batch system in shards: `--slurm --shards N`; follow
+    /// it with `--status DIR`, rerun what failed with `--resubmit DIR`.
+    Submit(submit_cli::SubmitArgs),
     /// Checks a config without reading events: types, parameters, columns, paths, cycles.
     Validate {
         /// The job config (TOML).
@@ -206,6 +210,7 @@ fn execute(command: Command) -> Result<()> {
             println!("{}: OK", path.display());
             Ok(())
         }
+        Command::Submit(args) => submit_cli::execute(args),
         Command::Merge { out, shards, quiet } => shard_cli::merge_shards(&out, shards, quiet),
         Command::Describe { r#type } => describe(r#type.as_deref()),
         Command::Stats { command } => stats_cli::execute(command),
