@@ -49,6 +49,7 @@ pub fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
                 files,
                 tree: tree.to_string(),
                 columns: None,
+                on_bad_file: Default::default(),
             };
             Box::new(RootSource::build(params, &ctx)?)
         }
@@ -56,6 +57,7 @@ pub fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
             let params = ParquetSourceParams {
                 files,
                 columns: None,
+                on_bad_file: Default::default(),
             };
             let source = ParquetSource::build(params, &ctx)?;
             let mut t = Table::new(&["column", "type"]);

@@ -265,7 +265,10 @@ fn run_pass(
     let threads = config.process.threads;
     let summary = run_job(config, out.to_path_buf(), quiet, false)?;
     let results = match analysis {
-        Some(analysis) => yields_cli::run_analysis(&analysis, out, threads)?,
+        Some(analysis) => {
+            warn_skipped_files(&summary);
+            yields_cli::run_analysis(&analysis, out, threads)?
+        }
         None => Vec::new(),
     };
     Ok((summary, results))
@@ -286,6 +289,20 @@ fn run_job(config: Config, out: PathBuf, quiet: bool, one_off: bool) -> Result<R
         print_summary(&summary, quiet);
     }
     Ok(summary)
+}
+
+/// Yields normalised by a samples file's event counts are too low when input files were
+/// skipped: the counts still include those files' events.
+fn warn_skipped_files(summary: &RunSummary) {
+    let skipped = &summary.trig.skipped_files;
+    if !skipped.is_empty() {
+        eprintln!(
+            "warning: {} input file(s) were skipped (the TrigReport names them): a samples \
+             file's n_gen or sum_weights still counts their events, so yields normalised by \
+             it are low by their share",
+            skipped.len()
+        );
+    }
 }
 
 /// The end of a job: its reports (a line when quiet) and the files it wrote.

@@ -290,7 +290,10 @@ pub fn merge_shards(out: &Path, dirs: Vec<PathBuf>, quiet: bool) -> Result<()> {
     let summary = merge(job, &shards)?;
     crate::print_summary(&summary, quiet);
     let results = match analysis {
-        Some(analysis) => crate::yields_cli::run_analysis(&analysis, &out, threads)?,
+        Some(analysis) => {
+            crate::warn_skipped_files(&summary);
+            crate::yields_cli::run_analysis(&analysis, &out, threads)?
+        }
         None => Vec::new(),
     };
     let merged = Merged {

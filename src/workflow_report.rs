@@ -117,6 +117,7 @@ mod tests {
             trig: TrigReport {
                 events_read: 10,
                 events_skipped: 0,
+                skipped_files: Vec::new(),
                 paths: Vec::new(),
                 end_modules: Vec::new(),
             },

@@ -234,3 +234,149 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Writes a job reading `files` (a TOML list) with `on_bad_file`, into a histogram and an output.
+fn bad_file_job(dir: &Path, source: &str, files: &str, on_bad_file: &str) -> PathBuf {
+    let config = dir.join(format!("{source}_{on_bad_file}.toml"));
+    let (column, extra) = match source {
+        "RootSource" => ("HT", ""),
+        _ => ("pfcand_sum_HT", "\nrow_group_size = 100"),
+    };
+    std::fs::write(
+        &config,
+        format!(
+            "[process]\nname = \"read\"\n\
+             [source]\ntype = \"{source}\"\nfiles = {files}\non_bad_file = \"{on_bad_file}\"\n\
+             [modules.h]\ntype = \"Histogram1D\"\ncolumn = \"{column}\"\nbins = 10\n\
+             range = [0.0, 2000.0]\n\
+             [modules.out]\ntype = \"ParquetOutput\"\nfile = \"events.parquet\"{extra}\n\
+             columns = [\"{column}\"]\n\
+             [endpaths]\ne = [\"h\", \"out\"]\n"
+        ),
+    )
+    .unwrap();
+    config
+}
+
+fn trig_report(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("trig_report.json")).unwrap()).unwrap()
+}
+
+/// One truncated Parquet file among good ones: with `on_bad_file = "skip"` the job runs on
+/// the others, names it with the reason in the TrigReport, counts only the events read, and
+/// the merged shards say the same; by default the job stops naming it.
+#[test]
+fn a_truncated_parquet_file_is_skipped_named_and_not_counted() {
+    let tmp = tempfile::tempdir().unwrap();
+    for seed in 1..=3 {
+        let file = tmp.path().join(format!("in_{seed}.parquet"));
+        run(&[
+            "generate",
+            "--process",
+            "qcd",
+            "-n",
+            "300",
+            "--seed",
+            &seed.to_string(),
+            "-o",
+            path(&file),
+        ]);
+    }
+    let bad = tmp.path().join("in_2.parquet");
+    let bytes = std::fs::read(&bad).unwrap();
+    std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
+    let files = format!("[{:?}]", tmp.path().join("in_*.parquet"));
+
+    let t = fails(&[
+        "run",
+        path(&bad_file_job(tmp.path(), "ParquetSource", &files, "fail")),
+        "--out",
+        path(&tmp.path().join("f")),
+    ]);
+    assert!(
+        t.contains("in_2.parquet is not a readable Parquet file"),
+        "{t}"
+    );
+
+    let skip = bad_file_job(tmp.path(), "ParquetSource", &files, "skip");
+    let whole = tmp.path().join("whole");
+    let t = run(&["run", path(&skip), "--out", path(&whole)]);
+    assert!(t.contains("1 input file(s) skipped"), "{t}");
+    assert!(t.contains("TrigReport: 600 events read"), "{t}");
+    let report = trig_report(&whole);
+    assert_eq!(report["events_read"], 600, "{report}");
+    let skipped = report["skipped_files"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1, "{report}");
+    assert!(
+        skipped[0]["file"]
+            .as_str()
+            .unwrap()
+            .ends_with("in_2.parquet"),
+        "{report}"
+    );
+    assert!(
+        skipped[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("not a readable Parquet file"),
+        "{report}"
+    );
+    let hist: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(whole.join("h.json")).unwrap()).unwrap();
+    assert!(hist.to_string().contains("\"entries\":600"), "{hist}");
+
+    // Two shards and the merge: the same files, the skipped one named once.
+    let sharded = tmp.path().join("sharded");
+    for i in 1..=2 {
+        run(&[
+            "run",
+            path(&skip),
+            "--quiet",
+            "--out",
+            path(&sharded),
+            "--shard",
+            &format!("{i}/2"),
+        ]);
+    }
+    run(&["merge", path(&sharded), "--quiet"]);
+    same_files(&whole, &sharded);
+    assert_eq!(
+        trig_report(&sharded)["skipped_files"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+}
+
+/// The same for ROOT: a truncated copy of a good file is skipped, named, not counted.
+#[test]
+fn a_truncated_root_file_is_skipped_named_and_not_counted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("rootio/tests/data/ntuple_uproot.root");
+    let bytes = std::fs::read(&good).unwrap();
+    std::fs::write(tmp.path().join("b.root"), &bytes[..bytes.len() / 3]).unwrap();
+    let files = format!("[{good:?}, {:?}, {good:?}]", tmp.path().join("b.root"));
+    let t = fails(&[
+        "run",
+        path(&bad_file_job(tmp.path(), "RootSource", &files, "fail")),
+        "--out",
+        path(&tmp.path().join("f")),
+    ]);
+    assert!(t.contains("b.root"), "{t}");
+    let out = tmp.path().join("skip");
+    let t = run(&[
+        "run",
+        path(&bad_file_job(tmp.path(), "RootSource", &files, "skip")),
+        "--out",
+        path(&out),
+    ]);
+    assert!(t.contains("TrigReport: 600 events read"), "{t}");
+    let report = trig_report(&out);
+    let skipped = report["skipped_files"].as_array().unwrap();
+    assert_eq!(skipped.len(), 1, "{report}");
+    assert!(
+        skipped[0]["file"].as_str().unwrap().ends_with("b.root"),
+        "{report}"
+    );
+}

@@ -230,6 +230,10 @@ impl Source for MappedSource {
         self.inner.keep_parts(parts)
     }
 
+    fn skipped_files(&self) -> Vec<crate::report::SkippedFile> {
+        self.inner.skipped_files()
+    }
+
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
         let Some(pending) = self.inner.next_batch(max_rows)? else {
             return Ok(None);

@@ -177,6 +177,11 @@ pub trait Source: Send {
             "this source cannot be split into shards",
         ))
     }
+
+    /// The input files it left out because they could not be read (`on_bad_file = "skip"`).
+    fn skipped_files(&self) -> Vec<crate::report::SkippedFile> {
+        Vec::new()
+    }
 }
 
 /// Adds product columns; a pure function of each event's consumed columns.

@@ -7,7 +7,7 @@ use crate::error::FrameworkError;
 use crate::job::{EndKind, EndModule, Schedule};
 use crate::module::Output;
 use crate::report::{
-    EndModuleReport, ModuleInPath, ModuleTime, PathReport, TimeReport, TrigReport,
+    EndModuleReport, ModuleInPath, ModuleTime, PathReport, SkippedFile, TimeReport, TrigReport,
 };
 use hdrhistogram::Histogram;
 use std::any::Any;
@@ -114,6 +114,8 @@ pub(crate) struct Collector {
     part: Option<(usize, Vec<Option<Box<dyn Any + Send>>>)>,
     /// In a shard: each closed part's accumulators, saved instead of merged.
     saved: Option<Vec<SavedPart>>,
+    /// Input files the source left out.
+    pub skipped_files: Vec<SkippedFile>,
 }
 
 impl Collector {
@@ -135,6 +137,7 @@ impl Collector {
             accumulators: (0..s.end_modules.len()).map(|_| None).collect(),
             part: None,
             saved: None,
+            skipped_files: Vec::new(),
         }
     }
 
@@ -260,6 +263,7 @@ impl Collector {
             wall_seconds,
             parts: self.saved.unwrap_or_default(),
             outputs,
+            skipped_files: self.skipped_files,
         })
     }
 
@@ -308,6 +312,12 @@ impl Collector {
                 .zip(&st.timing)
                 .for_each(|(t, b)| t.add_state(b));
             c.source.add_state(&st.source);
+            // Every shard's source saw the same files.
+            for f in &st.skipped_files {
+                if !c.skipped_files.contains(f) {
+                    c.skipped_files.push(f.clone());
+                }
+            }
             for part in &st.parts {
                 if last_part.is_some_and(|last| part.part <= last) {
                     return Err(FrameworkError::Io(format!(
@@ -398,6 +408,7 @@ impl Collector {
         let trig = TrigReport {
             events_read: self.events,
             events_skipped: self.skipped,
+            skipped_files: self.skipped_files.clone(),
             paths,
             end_modules,
         };

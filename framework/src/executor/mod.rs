@@ -123,6 +123,7 @@ pub fn run(job: Job, options: &RunOptions) -> Result<RunSummary, FrameworkError>
     let progress = crate::progress::Progress::new(options.progress, total);
     let start = Instant::now();
     let mut collector = Collector::new(&schedule);
+    collector.skipped_files = source.skipped_files();
     if options.shard.is_some() {
         collector.save_parts();
     }

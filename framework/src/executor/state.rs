@@ -37,6 +37,8 @@ pub struct ShardState {
     pub(crate) parts: Vec<SavedPart>,
     /// Per end module: the files an output wrote, relative to the shard's directory.
     pub(crate) outputs: Vec<Vec<PathBuf>>,
+    /// Input files the source left out.
+    pub(crate) skipped_files: Vec<crate::report::SkippedFile>,
 }
 
 impl ShardState {

@@ -6,4 +6,4 @@ mod trig;
 
 pub use table::Table;
 pub use time::{ModuleTime, TimeReport};
-pub use trig::{EndModuleReport, ModuleInPath, PathReport, TrigReport};
+pub use trig::{EndModuleReport, ModuleInPath, PathReport, SkippedFile, TrigReport};

@@ -48,6 +48,15 @@ pub struct EndModuleReport {
     pub events: u64,
 }
 
+/// An input file the source left out (`on_bad_file = "skip"`), and why.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
+pub struct SkippedFile {
+    /// The file.
+    pub file: String,
+    /// Why it could not be read.
+    pub reason: String,
+}
+
 /// The cut-flow of a whole job.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct TrigReport {
@@ -55,6 +64,9 @@ pub struct TrigReport {
     pub events_read: u64,
     /// Events dropped because a module failed on them.
     pub events_skipped: u64,
+    /// Input files left out because they could not be read; `events_read` is of the rest.
+    #[serde(default)]
+    pub skipped_files: Vec<SkippedFile>,
     /// Every path.
     pub paths: Vec<PathReport>,
     /// Every analyzer and output.
@@ -68,6 +80,16 @@ impl TrigReport {
             "TrigReport: {} events read, {} skipped on errors\n\n",
             self.events_read, self.events_skipped
         );
+        if !self.skipped_files.is_empty() {
+            out.push_str(&format!(
+                "{} input file(s) skipped (on_bad_file = \"skip\"); their events are not counted:\n",
+                self.skipped_files.len()
+            ));
+            for f in &self.skipped_files {
+                out.push_str(&format!("  {}: {}\n", f.file, f.reason));
+            }
+            out.push('\n');
+        }
         let mut paths = Table::new(&[
             "path",
             "visited",

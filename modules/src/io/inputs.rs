@@ -4,6 +4,9 @@
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::datatypes::Schema;
 use hh4b_framework::column::type_name;
+use hh4b_framework::report::SkippedFile;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The files of `patterns`, in the order given (the matches of a glob sorted by name).
@@ -74,5 +77,67 @@ pub(crate) fn origin<'a>(mut paths: impl ExactSizeIterator<Item = &'a Path>) -> 
     match n {
         0 | 1 => first,
         n => format!("{first} and {} more files", n - 1),
+    }
+}
+
+/// What a file source does with an input file it cannot open or decode: a truncated or
+/// corrupt file, one without the columns (or with other types than) the first has.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum OnBadFile {
+    /// Stop before the first event, naming the file (the default).
+    #[default]
+    Fail,
+    /// Leave it out, and name it with the reason in the TrigReport (`skipped_files`).
+    Skip,
+}
+
+/// The files a source left out, under its [`OnBadFile`].
+#[derive(Debug, Default)]
+pub(crate) struct BadFiles {
+    policy: OnBadFile,
+    pub skipped: Vec<SkippedFile>,
+}
+
+impl BadFiles {
+    pub fn new(policy: OnBadFile) -> Self {
+        BadFiles {
+            policy,
+            skipped: Vec::new(),
+        }
+    }
+
+    /// What opening `path` gave: the file, or (when skipping) `None` and the file noted.
+    pub fn check<T>(
+        &mut self,
+        path: &Path,
+        opened: Result<T, ModuleError>,
+    ) -> Result<Option<T>, ModuleError> {
+        match (opened, self.policy) {
+            (Ok(t), _) => Ok(Some(t)),
+            (Err(e), OnBadFile::Fail) => Err(e),
+            (Err(e), OnBadFile::Skip) => {
+                self.skipped.push(SkippedFile {
+                    file: path.display().to_string(),
+                    reason: e.to_string(),
+                });
+                Ok(None)
+            }
+        }
+    }
+
+    /// The error when no file is left.
+    pub fn none_left(&self) -> ModuleError {
+        match self.skipped.len() {
+            0 => ModuleError::batch("no input files"),
+            n => ModuleError::batch(format!(
+                "every input file was skipped ({n}): {}",
+                self.skipped
+                    .iter()
+                    .map(|f| format!("{}: {}", f.file, f.reason))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )),
+        }
     }
 }

@@ -6,6 +6,7 @@ pub mod parquet_source;
 pub mod root_source;
 pub mod toy_source;
 
+pub use inputs::OnBadFile;
 pub use parquet_output::ParquetOutput;
 pub use parquet_source::ParquetSource;
 pub use root_source::RootSource;

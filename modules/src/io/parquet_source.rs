@@ -4,11 +4,12 @@
 //! with different schemas are reported before the first event). Each batch is a slice of one
 //! row group, decoded by whichever worker picks it up, so decoding runs on all threads.
 
-use super::inputs::{check_same, expand, origin};
+use super::inputs::{BadFiles, OnBadFile, check_same, expand, origin};
 use hh4b_framework::arrow::array::RecordBatch;
 use hh4b_framework::arrow::datatypes::{Schema, SchemaRef};
 use hh4b_framework::error::did_you_mean;
 use hh4b_framework::panic_guard::quietly;
+use hh4b_framework::report::SkippedFile;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
 use parquet::arrow::ProjectionMask;
 use parquet::arrow::arrow_reader::{
@@ -31,6 +32,10 @@ pub struct ParquetSourceParams {
     /// Columns to read; all when omitted.
     #[serde(default)]
     pub columns: Option<Vec<String>>,
+    /// A file that cannot be opened or decoded: "fail" (the default) or "skip" (named in the
+    /// TrigReport's `skipped_files`).
+    #[serde(default)]
+    pub on_bad_file: OnBadFile,
 }
 
 /// One opened input file.
@@ -51,6 +56,8 @@ pub struct ParquetSource {
     offset: usize,
     /// One past the last part to read.
     end: usize,
+    /// Files left out (`on_bad_file = "skip"`).
+    skipped: Vec<SkippedFile>,
 }
 
 impl Configurable for ParquetSource {
@@ -63,15 +70,21 @@ impl Configurable for ParquetSource {
         let paths = expand(&p.files)?;
         let mut files: Vec<Arc<InputFile>> = Vec::new();
         let mut schema: Option<SchemaRef> = None;
+        let mut bad = BadFiles::new(p.on_bad_file);
         for path in paths {
-            let (file, file_schema) = open(path, p.columns.as_deref())?;
-            match &schema {
-                None => schema = Some(file_schema),
-                Some(first) => check_same(first, &files[0].path, &file_schema, &file.path)?,
-            }
+            let opened = open(path.clone(), p.columns.as_deref()).and_then(|(file, found)| {
+                if let Some(first) = &schema {
+                    check_same(first, &files[0].path, &found, &file.path)?;
+                }
+                Ok((file, found))
+            });
+            let Some((file, found)) = bad.check(&path, opened)? else {
+                continue;
+            };
+            schema.get_or_insert(found);
             files.push(Arc::new(file));
         }
-        let schema = schema.ok_or_else(|| ModuleError::batch("no input files"))?;
+        let schema = schema.ok_or_else(|| bad.none_left())?;
         let groups: Vec<(usize, usize, usize)> = files
             .iter()
             .enumerate()
@@ -88,6 +101,7 @@ impl Configurable for ParquetSource {
             schema,
             end: groups.len(),
             groups,
+            skipped: bad.skipped,
             group: 0,
             offset: 0,
         })
@@ -190,6 +204,10 @@ impl Source for ParquetSource {
 
     fn origin(&self) -> String {
         origin(self.files.iter().map(|f| f.path.as_path()))
+    }
+
+    fn skipped_files(&self) -> Vec<SkippedFile> {
+        self.skipped.clone()
     }
 
     /// Each row group of each file.

@@ -8,13 +8,15 @@
 //! boundary (every branch read starts a basket there) when one is in reach, so that no
 //! basket is uncompressed twice.
 
-use super::inputs::{check_same, expand, origin};
+use super::inputs::{BadFiles, OnBadFile, check_same, expand, origin};
 use hh4b_framework::arrow::datatypes::SchemaRef;
 use hh4b_framework::error::did_you_mean;
+use hh4b_framework::report::SkippedFile;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
 use hh4b_rootio::RootTree;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::sync::Arc;
 
 fn default_tree() -> String {
@@ -35,6 +37,10 @@ pub struct RootSourceParams {
     /// types that cannot be read, such as strings or split objects, are then left out).
     #[serde(default)]
     pub columns: Option<Vec<String>>,
+    /// A file that cannot be opened or decoded: "fail" (the default) or "skip" (named in the
+    /// TrigReport's `skipped_files`).
+    #[serde(default)]
+    pub on_bad_file: OnBadFile,
 }
 
 /// One opened input file: its tree and the branches read from it.
@@ -52,6 +58,8 @@ pub struct RootSource {
     next: u64,
     /// One past the last file to read.
     end: usize,
+    /// Files left out (`on_bad_file = "skip"`).
+    skipped: Vec<SkippedFile>,
 }
 
 fn error(e: hh4b_rootio::RootError) -> ModuleError {
@@ -76,6 +84,32 @@ fn resolve(tree: &RootTree, names: Option<&[String]>) -> Result<Vec<usize>, Modu
     Ok(out)
 }
 
+/// Opens the tree of one file with the branches of the first file (`first`: its schema and
+/// path) or those asked for.
+fn open_file(
+    path: &Path,
+    p: &RootSourceParams,
+    first: Option<(&SchemaRef, &Path)>,
+) -> Result<(InputFile, SchemaRef), ModuleError> {
+    let tree = RootTree::open(path, &p.tree).map_err(error)?;
+    let columns = match first {
+        None => resolve(&tree, p.columns.as_deref())?,
+        Some((schema, _)) => {
+            let names: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
+            resolve(&tree, Some(&names))?
+        }
+    };
+    let found = tree.schema(&columns).map_err(error)?;
+    if let Some((schema, first_path)) = first {
+        check_same(schema, first_path, &found, path)?;
+    }
+    let file = InputFile {
+        tree: Arc::new(tree),
+        columns: Arc::new(columns),
+    };
+    Ok((file, found))
+}
+
 impl Configurable for RootSource {
     const TYPE: &'static str = "RootSource";
     const SUMMARY: &'static str = "Reads events from ROOT TTrees in order (numbers, counted arrays, std::vector), basket by basket";
@@ -84,30 +118,21 @@ impl Configurable for RootSource {
     fn build(p: RootSourceParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let mut files: Vec<InputFile> = Vec::new();
         let mut schema: Option<SchemaRef> = None;
+        let mut bad = BadFiles::new(p.on_bad_file);
         for path in expand(&p.files)? {
-            let tree = RootTree::open(&path, &p.tree).map_err(error)?;
-            let columns = match &schema {
-                None => resolve(&tree, p.columns.as_deref())?,
-                Some(first) => {
-                    let names: Vec<String> =
-                        first.fields().iter().map(|f| f.name().clone()).collect();
-                    resolve(&tree, Some(&names))?
-                }
+            let first = schema.as_ref().map(|s| (s, files[0].tree.path()));
+            let opened = open_file(&path, &p, first);
+            let Some((file, found)) = bad.check(&path, opened)? else {
+                continue;
             };
-            let file_schema = tree.schema(&columns).map_err(error)?;
-            match &schema {
-                None => schema = Some(file_schema),
-                Some(first) => check_same(first, files[0].tree.path(), &file_schema, &path)?,
-            }
-            files.push(InputFile {
-                tree: Arc::new(tree),
-                columns: Arc::new(columns),
-            });
+            schema.get_or_insert(found);
+            files.push(file);
         }
-        let schema = schema.ok_or_else(|| ModuleError::batch("no input files"))?;
+        let schema = schema.ok_or_else(|| bad.none_left())?;
         Ok(RootSource {
             end: files.len(),
             files,
+            skipped: bad.skipped,
             schema,
             file: 0,
             next: 0,
@@ -127,6 +152,10 @@ impl Source for RootSource {
                 .map(|f| f.tree.entries())
                 .sum(),
         )
+    }
+
+    fn skipped_files(&self) -> Vec<SkippedFile> {
+        self.skipped.clone()
     }
 
     /// Each file.
