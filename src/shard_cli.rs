@@ -313,77 +313,9 @@ fn check_shards(out: &Path, dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>
     if dirs.is_empty() {
         bail!("no shard directories (shard-I-of-N) in {}", out.display());
     }
-    let mut done = Vec::new();
-    let mut problems = Vec::new();
-    for dir in dirs {
-        match shard_dir(dir)? {
-            ShardDir::Done(m) => done.push((dir.clone(), m)),
-            ShardDir::Failed(e) => problems.push(format!("{}: failed: {e}", dir.display())),
-            ShardDir::Unfinished => problems.push(format!(
-                "{}: did not finish (still running, or killed: see its log)",
-                dir.display()
-            )),
-            ShardDir::Absent => {
-                problems.push(format!("{}: no such shard directory", dir.display()))
-            }
-        }
-    }
-    if let Some((_, m)) = done.first() {
-        let n = m.shard.count;
-        for (dir, other) in &done {
-            if other.shard.count != n {
-                problems.push(format!(
-                    "{}: shard {} of another split (not of {n})",
-                    dir.display(),
-                    other.shard
-                ));
-            } else if other.digest != m.digest || other.config != m.config || other.pass != m.pass {
-                problems.push(format!(
-                    "{}: shard of another config ({}{}, digest {}) than {} ({}, digest {})",
-                    dir.display(),
-                    other.config.display(),
-                    other
-                        .pass
-                        .as_ref()
-                        .map(|p| format!(" pass {p}"))
-                        .unwrap_or_default(),
-                    other.digest,
-                    done[0].0.display(),
-                    m.config.display(),
-                    m.digest
-                ));
-            } else if other.commit != m.commit {
-                problems.push(format!(
-                    "{}: run by hh4b of commit {}, {} by commit {}",
-                    dir.display(),
-                    other.commit,
-                    done[0].0.display(),
-                    m.commit
-                ));
-            }
-        }
-        for i in 1..=n {
-            let with: Vec<&PathBuf> = done
-                .iter()
-                .filter(|(_, o)| o.shard.index == i && o.shard.count == n)
-                .map(|(d, _)| d)
-                .collect();
-            let expected = out.join(Shard { index: i, count: n }.dir_name());
-            match with.len() {
-                0 if !dirs.contains(&expected) => {
-                    problems.push(format!("shard {i}/{n} is missing ({})", expected.display()))
-                }
-                0 | 1 => {}
-                _ => problems.push(format!(
-                    "shard {i}/{n} is there twice: {}",
-                    with.iter()
-                        .map(|d| d.display().to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )),
-            }
-        }
-    }
+    let (mut done, mut problems) = read_shards(dirs)?;
+    problems.extend(mismatches(&done));
+    problems.extend(coverage(out, dirs, &done));
     if !problems.is_empty() {
         bail!(
             "cannot merge into {}: {} problem(s):\n  - {}\nrerun what failed (`hh4b submit \
@@ -395,6 +327,94 @@ fn check_shards(out: &Path, dirs: &[PathBuf]) -> Result<Vec<(PathBuf, Manifest)>
     }
     done.sort_by_key(|(_, m)| m.shard.index);
     Ok(done)
+}
+
+/// The finished shards with their manifests, and a line for each that did not finish.
+fn read_shards(dirs: &[PathBuf]) -> Result<(Vec<(PathBuf, Manifest)>, Vec<String>)> {
+    let mut done = Vec::new();
+    let mut problems = Vec::new();
+    for dir in dirs {
+        let d = dir.display();
+        match shard_dir(dir)? {
+            ShardDir::Done(m) => done.push((dir.clone(), m)),
+            ShardDir::Failed(e) => problems.push(format!("{d}: failed: {e}")),
+            ShardDir::Unfinished => problems.push(format!(
+                "{d}: did not finish (still running, or killed: see its log)"
+            )),
+            ShardDir::Absent => problems.push(format!(
+                "{d}: missing (no such directory: the shard never ran)"
+            )),
+        }
+    }
+    Ok((done, problems))
+}
+
+/// A line for each shard of another split, config or commit than the first.
+fn mismatches(done: &[(PathBuf, Manifest)]) -> Vec<String> {
+    let Some((first_dir, m)) = done.first() else {
+        return Vec::new();
+    };
+    let pass = |m: &Manifest| {
+        m.pass
+            .as_ref()
+            .map(|p| format!(" pass {p}"))
+            .unwrap_or_default()
+    };
+    let mut problems = Vec::new();
+    for (dir, other) in done {
+        let d = dir.display();
+        if other.shard.count != m.shard.count {
+            problems.push(format!(
+                "{d}: shard {} of another split (not of {})",
+                other.shard, m.shard.count
+            ));
+        } else if other.digest != m.digest || other.config != m.config || other.pass != m.pass {
+            problems.push(format!(
+                "{d}: shard of another config ({}{}, digest {}) than {} ({}{}, digest {})",
+                other.config.display(),
+                pass(other),
+                other.digest,
+                first_dir.display(),
+                m.config.display(),
+                pass(m),
+                m.digest
+            ));
+        } else if other.commit != m.commit {
+            problems.push(format!(
+                "{d}: run by hh4b of commit {}, {} by commit {}",
+                other.commit,
+                first_dir.display(),
+                m.commit
+            ));
+        }
+    }
+    problems
+}
+
+/// A line for each shard of 1..=N that no finished shard is (and no directory given was
+/// meant to be), or that two are.
+fn coverage(out: &Path, dirs: &[PathBuf], done: &[(PathBuf, Manifest)]) -> Vec<String> {
+    let Some((_, m)) = done.first() else {
+        return Vec::new();
+    };
+    let n = m.shard.count;
+    let mut problems = Vec::new();
+    for i in 1..=n {
+        let with: Vec<String> = done
+            .iter()
+            .filter(|(_, o)| o.shard == Shard { index: i, count: n })
+            .map(|(d, _)| d.display().to_string())
+            .collect();
+        let expected = out.join(Shard { index: i, count: n }.dir_name());
+        match with.len() {
+            0 if !dirs.contains(&expected) => {
+                problems.push(format!("shard {i}/{n} is missing ({})", expected.display()))
+            }
+            0 | 1 => {}
+            _ => problems.push(format!("shard {i}/{n} is there twice: {}", with.join(", "))),
+        }
+    }
+    problems
 }
 
 /// A query's result as the report needs it.

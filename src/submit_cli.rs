@@ -245,74 +245,92 @@ fn quote(s: &str) -> String {
 fn write_script(s: &Submission, k: usize, dir: &Path, step: Step) -> Result<PathBuf> {
     let p = &s.passes[k];
     let logs = dir.join("logs");
-    let path_str = |p: &Path| quote(&p.display().to_string());
-    let mut lines = vec!["#!/bin/bash".to_string()];
-    let mut sb = |opt: String| lines.push(format!("#SBATCH {opt}"));
-    let (file, command) = match step {
-        Step::Shards(indices) => {
-            sb(format!("--job-name=hh4b-{}", p.name));
-            sb(format!("--array={}", array_spec(indices)));
-            sb(format!("--cpus-per-task={}", s.slurm.cpus_per_task));
-            sb(format!(
-                "--output={}",
-                logs.join(format!("{}-shard-%a-of-{}.log", p.name, s.shards))
-                    .display()
-            ));
-            let mut cmd = vec![
-                path_str(&s.hh4b),
-                "run".into(),
-                quote(&s.config),
-                "--shard".into(),
-                format!("\"$SLURM_ARRAY_TASK_ID/{}\"", s.shards),
-                "--threads".into(),
-                s.slurm.cpus_per_task.to_string(),
-                "--out".into(),
-                path_str(&s.out),
-                "--quiet".into(),
-            ];
-            if let Some(pass) = &p.pass {
-                cmd.extend(["--pass".into(), quote(pass)]);
-            }
-            if p.pass.is_none() {
-                // A job's --out is its own directory.
-                cmd[8] = path_str(&p.dir);
-            }
-            for o in &s.overrides {
-                cmd.extend(["-s".into(), quote(o)]);
-            }
-            (format!("{}-shards.sbatch", p.name), cmd.join(" "))
-        }
-        Step::Merge => {
-            sb(format!("--job-name=hh4b-{}-merge", p.name));
-            sb(format!("--cpus-per-task={}", s.slurm.cpus_per_task));
-            sb(format!(
-                "--output={}",
-                logs.join(format!("{}-merge.log", p.name)).display()
-            ));
-            let cmd = [
-                path_str(&s.hh4b),
+    let (file, mut options, command) = match step {
+        Step::Shards(indices) => (
+            format!("{}-shards.sbatch", p.name),
+            vec![
+                format!("--job-name=hh4b-{}", p.name),
+                format!("--array={}", array_spec(indices)),
+                format!(
+                    "--output={}",
+                    logs.join(format!("{}-shard-%a-of-{}.log", p.name, s.shards))
+                        .display()
+                ),
+            ],
+            shard_command(s, p),
+        ),
+        Step::Merge => (
+            format!("{}-merge.sbatch", p.name),
+            vec![
+                format!("--job-name=hh4b-{}-merge", p.name),
+                format!(
+                    "--output={}",
+                    logs.join(format!("{}-merge.log", p.name)).display()
+                ),
+            ],
+            [
+                path_word(&s.hh4b),
                 "merge".into(),
-                path_str(&p.dir),
+                path_word(&p.dir),
                 "--quiet".into(),
-            ];
-            (format!("{}-merge.sbatch", p.name), cmd.join(" "))
-        }
+            ]
+            .join(" "),
+        ),
     };
-    sb(format!("--chdir={}", s.working_dir.display()));
-    if let Some(v) = &s.slurm.partition {
-        sb(format!("--partition={v}"));
+    options.push(format!("--cpus-per-task={}", s.slurm.cpus_per_task));
+    options.push(format!("--chdir={}", s.working_dir.display()));
+    let given = [
+        ("partition", &s.slurm.partition),
+        ("time", &s.slurm.time),
+        ("mem", &s.slurm.mem),
+    ];
+    options.extend(
+        given
+            .iter()
+            .filter_map(|(name, v)| v.as_ref().map(|v| format!("--{name}={v}"))),
+    );
+    let mut text = String::from("#!/bin/bash\n");
+    for o in options {
+        text.push_str(&format!("#SBATCH {o}\n"));
     }
-    if let Some(v) = &s.slurm.time {
-        sb(format!("--time={v}"));
-    }
-    if let Some(v) = &s.slurm.mem {
-        sb(format!("--mem={v}"));
-    }
-    lines.push(format!("exec {command}"));
+    text.push_str(&format!("exec {command}\n"));
     let path = dir.join(file);
-    write_atomic(&path, format!("{}\n", lines.join("\n")).as_bytes())
+    write_atomic(&path, text.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(path)
+}
+
+/// A path as a shell word.
+fn path_word(p: &Path) -> String {
+    quote(&p.display().to_string())
+}
+
+/// The command of one array task: its shard of the job, or of the pass, on its cores.
+fn shard_command(s: &Submission, p: &PassPlan) -> String {
+    // A job's --out is its own directory; a workflow's, the workflow's.
+    let out = match p.pass {
+        Some(_) => &s.out,
+        None => &p.dir,
+    };
+    let mut cmd = vec![
+        path_word(&s.hh4b),
+        "run".into(),
+        quote(&s.config),
+        "--shard".into(),
+        format!("\"$SLURM_ARRAY_TASK_ID/{}\"", s.shards),
+        "--threads".into(),
+        s.slurm.cpus_per_task.to_string(),
+        "--out".into(),
+        path_word(out),
+        "--quiet".into(),
+    ];
+    if let Some(pass) = &p.pass {
+        cmd.extend(["--pass".into(), quote(pass)]);
+    }
+    for o in &s.overrides {
+        cmd.extend(["-s".into(), quote(o)]);
+    }
+    cmd.join(" ")
 }
 
 /// Submits `script` (after job `after` succeeded, when given); returns the job id. A job

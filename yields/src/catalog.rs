@@ -110,9 +110,9 @@ impl Catalog {
                 }
             };
             let mut columns: Vec<Expr> = own.iter().map(|c| col(c.as_str())).collect();
-            columns.push(per_sample(lit(sample.name.clone())).alias("process"));
-            columns.push(per_sample(lit(sample.kind == SampleKind::Signal)).alias("is_signal"));
-            columns.push(per_sample(weight).alias("weight"));
+            columns.push(lit(sample.name.clone()).alias("process"));
+            columns.push(lit(sample.kind == SampleKind::Signal).alias("is_signal"));
+            columns.push(weight.alias("weight"));
             let df = df.select(columns).map_err(|e| input(e.to_string()))?;
             self.register(&sample.name, df.clone())?;
             frames.push((own, df));
@@ -274,55 +274,5 @@ fn describe(files: &[PathBuf]) -> String {
     match files {
         [one] => one.display().to_string(),
         many => format!("{} files ({} ...)", many.len(), many[0].display()),
-    }
-}
-
-/// `value` as each sample's column of the `events` view, hidden from the planner behind a
-/// volatile identity: DataFusion 56 takes a column that is a different literal in each input
-/// of a UNION for a constant and drops it from an ORDER BY (apache/datafusion#23528, fixed
-/// after 56), so `ORDER BY process` came out unordered with more than one query thread.
-fn per_sample(value: Expr) -> Expr {
-    datafusion::logical_expr::ScalarUDF::new_from_impl(PerSample::new()).call(vec![value])
-}
-
-/// The identity, volatile (see [`per_sample`]).
-#[derive(Debug, PartialEq, Eq, Hash)]
-struct PerSample {
-    signature: datafusion::logical_expr::Signature,
-}
-
-impl PerSample {
-    fn new() -> Self {
-        PerSample {
-            signature: datafusion::logical_expr::Signature::any(
-                1,
-                datafusion::logical_expr::Volatility::Volatile,
-            ),
-        }
-    }
-}
-
-impl datafusion::logical_expr::ScalarUDFImpl for PerSample {
-    fn name(&self) -> &str {
-        "per_sample"
-    }
-
-    fn signature(&self) -> &datafusion::logical_expr::Signature {
-        &self.signature
-    }
-
-    fn return_type(
-        &self,
-        args: &[datafusion::arrow::datatypes::DataType],
-    ) -> datafusion::common::Result<datafusion::arrow::datatypes::DataType> {
-        Ok(args[0].clone())
-    }
-
-    fn invoke_with_args(
-        &self,
-        args: datafusion::logical_expr::ScalarFunctionArgs,
-    ) -> datafusion::common::Result<datafusion::logical_expr::ColumnarValue> {
-        let array = args.args[0].to_array(args.number_rows)?;
-        Ok(datafusion::logical_expr::ColumnarValue::Array(array))
     }
 }
