@@ -380,3 +380,48 @@ fn a_truncated_root_file_is_skipped_named_and_not_counted() {
         "{report}"
     );
 }
+
+/// `hh4b submit --dry-run` writes and prints the batch scripts of a job without Slurm: an
+/// array of the shards on their cores, and the merge after it.
+#[test]
+fn submit_dry_run_prints_the_array_and_the_merge_after_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("skim");
+    let t = run(&[
+        "submit",
+        "configs/skim.toml",
+        "--slurm",
+        "--shards",
+        "3",
+        "--cpus-per-task",
+        "2",
+        "--time",
+        "1:00:00",
+        "--mem",
+        "2G",
+        "--out",
+        path(&out),
+        "-s",
+        "source.events=300",
+        "--dry-run",
+    ]);
+    for needle in [
+        "#SBATCH --array=1-3",
+        "#SBATCH --cpus-per-task=2",
+        "#SBATCH --time=1:00:00",
+        "#SBATCH --mem=2G",
+        "--shard \"$SLURM_ARRAY_TASK_ID/3\" --threads 2",
+        "-s 'source.events=300'",
+        "--dependency=afterok:<skim-shards> --kill-on-invalid-dep=yes",
+        "merge '",
+        "dry run: nothing submitted",
+    ] {
+        assert!(t.contains(needle), "'{needle}' missing: {t}");
+    }
+    assert!(out.join("slurm/skim-shards.sbatch").is_file(), "{t}");
+    assert!(!out.join("slurm/submit.json").exists(), "{t}");
+    let t = fails(&["submit", "configs/skim.toml", "--shards", "3"]);
+    assert!(t.contains("--slurm"), "{t}");
+    let t = fails(&["submit", "--status", path(tmp.path())]);
+    assert!(t.contains("has no submission"), "{t}");
+}
