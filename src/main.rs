@@ -415,7 +415,7 @@ mod tests {
         let e = anyhow::Error::new(FrameworkError::Module {
             label: "ak4".into(),
             type_name: "AntiKt".into(),
-            event: Some(7),
+            event: Some(hh4b_framework::error::EventPlace::number(7)),
             error: ModuleError::event(0, "entry 3 of part_px is NaN"),
         });
         assert_eq!(

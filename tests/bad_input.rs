@@ -46,25 +46,37 @@ fn run(dir: &Path, input: &str, on_error: &str) -> (bool, String, PathBuf) {
 #[test]
 fn defective_particles_name_module_event_entry_and_column() {
     let dir = tempfile::tempdir().unwrap();
+    // (input, event and its row in the file, what the module says)
     let cases = [
         (
             "nan.parquet",
-            "module 'ak4' (AntiKt), event 7: entry 3 of columns part_px/part_py/part_pz/part_energy is NaN or infinite",
+            7,
+            "entry 3 of columns part_px/part_py/part_pz/part_energy is NaN or infinite",
         ),
         (
             "inf.parquet",
-            "module 'ak4' (AntiKt), event 9: entry 1 of columns part_px/part_py/part_pz/part_energy is NaN or infinite",
+            9,
+            "entry 1 of columns part_px/part_py/part_pz/part_energy is NaN or infinite",
         ),
         (
             "neg_energy.parquet",
-            "module 'ak4' (AntiKt), event 4: entry 2 of 'part_energy' is -5: particles need a positive energy",
+            4,
+            "entry 2 of 'part_energy' is -5: particles need a positive energy",
         ),
         (
             "zero_energy.parquet",
-            "module 'ak4' (AntiKt), event 11: entry 0 of 'part_energy' is 0: particles need a positive energy",
+            11,
+            "entry 0 of 'part_energy' is 0: particles need a positive energy",
         ),
     ];
-    for (input, message) in cases {
+    for (input, event, says) in cases {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/bad_input")
+            .join(input);
+        let message = format!(
+            "module 'ak4' (AntiKt), event {event} (row {event} of {}): {says}",
+            file.display()
+        );
         let (ok, t, out) = run(dir.path(), input, "fail");
         assert!(!ok, "{input}: {t}");
         assert_eq!(

@@ -88,6 +88,35 @@ pub enum ColumnError {
     },
 }
 
+/// The event an error is about: its number, and where it was read (`row 17 of FILE`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EventPlace {
+    /// The event number (the `event` column where the source has one).
+    pub number: i64,
+    /// The input and the event's place in it, where the source says.
+    pub input: Option<String>,
+}
+
+impl EventPlace {
+    /// An event known by its number only.
+    pub fn number(number: i64) -> Self {
+        EventPlace {
+            number,
+            input: None,
+        }
+    }
+}
+
+impl std::fmt::Display for EventPlace {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "event {}", self.number)?;
+        match &self.input {
+            Some(input) => write!(f, " ({input})"),
+            None => Ok(()),
+        }
+    }
+}
+
 /// An error of a job: configuration, input, a module or an output.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameworkError {
@@ -97,14 +126,14 @@ pub enum FrameworkError {
     /// A module failed while processing events.
     // The message quotes the module's error, so it is not also a `source`: a chain printer
     // (anyhow's `{:#}`) would repeat it.
-    #[error("module '{label}' ({type_name}){}: {error}", event.map(|e| format!(", event {e}")).unwrap_or_default())]
+    #[error("module '{label}' ({type_name}){}: {error}", event.as_ref().map(|e| format!(", {e}")).unwrap_or_default())]
     Module {
         /// Label of the module in the config.
         label: String,
         /// Its type name.
         type_name: String,
-        /// The event number, when one event is to blame.
-        event: Option<i64>,
+        /// The event, when one event is to blame.
+        event: Option<EventPlace>,
         /// What the module said.
         error: ModuleError,
     },
@@ -177,12 +206,25 @@ mod tests {
         let e = FrameworkError::Module {
             label: "cut".into(),
             type_name: "Cut".into(),
-            event: Some(42),
+            event: Some(EventPlace::number(42)),
             error: ModuleError::event(3, "column 'x' is NaN"),
         };
         assert_eq!(
             e.to_string(),
             "module 'cut' (Cut), event 42: column 'x' is NaN"
+        );
+        let e = FrameworkError::Module {
+            label: "ak4".into(),
+            type_name: "AntiKt".into(),
+            event: Some(EventPlace {
+                number: 7,
+                input: Some("row 7 of data/a.parquet".into()),
+            }),
+            error: ModuleError::event(0, "entry 3 of 'part_px' is NaN"),
+        };
+        assert_eq!(
+            e.to_string(),
+            "module 'ak4' (AntiKt), event 7 (row 7 of data/a.parquet): entry 3 of 'part_px' is NaN"
         );
     }
 }

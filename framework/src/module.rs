@@ -13,6 +13,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::any::Any;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// What a module is, as the schedule sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,6 +77,7 @@ pub trait Configurable: Sized {
 pub struct PendingBatch {
     rows: usize,
     part: usize,
+    origin: Option<BatchOrigin>,
     work: Box<dyn FnOnce() -> Result<RecordBatch, ModuleError> + Send>,
 }
 
@@ -85,6 +87,7 @@ impl PendingBatch {
         PendingBatch {
             rows: batch.num_rows(),
             part: 0,
+            origin: None,
             work: Box::new(move || Ok(batch)),
         }
     }
@@ -97,6 +100,7 @@ impl PendingBatch {
         PendingBatch {
             rows,
             part: 0,
+            origin: None,
             work: Box::new(work),
         }
     }
@@ -115,6 +119,7 @@ impl PendingBatch {
         PendingBatch {
             rows: self.rows,
             part: self.part,
+            origin: self.origin,
             work: Box::new(move || work().and_then(f)),
         }
     }
@@ -122,6 +127,20 @@ impl PendingBatch {
     /// The number of events it holds.
     pub fn rows(&self) -> usize {
         self.rows
+    }
+
+    /// The same batch, said to come from `input` (a file, a toy sample), from its row
+    /// `first_row` on where rows can be told: errors on one event then say where it was read.
+    pub fn from_input(self, input: Arc<str>, first_row: Option<u64>) -> Self {
+        PendingBatch {
+            origin: Some(BatchOrigin { input, first_row }),
+            ..self
+        }
+    }
+
+    /// Where its events were read, if the source said.
+    pub fn origin(&self) -> Option<&BatchOrigin> {
+        self.origin.as_ref()
     }
 
     /// The part of the source its events belong to ([`Source::parts`]; 0 for a source
@@ -141,6 +160,23 @@ impl PendingBatch {
             )));
         }
         Ok(batch)
+    }
+}
+
+/// Where a batch's events were read: an input, and the row of its first event there.
+#[derive(Debug, Clone)]
+pub struct BatchOrigin {
+    input: Arc<str>,
+    first_row: Option<u64>,
+}
+
+impl BatchOrigin {
+    /// Where the batch's `row`-th event was read: `row 17 of FILE`, or the input alone.
+    pub fn describe(&self, row: usize) -> String {
+        match self.first_row {
+            Some(first) => format!("row {} of {}", first + row as u64, self.input),
+            None => self.input.to_string(),
+        }
     }
 }
 

@@ -5,8 +5,9 @@ use super::stats::{BatchStats, StepCount, Timing};
 use crate::batch::EventBatch;
 use crate::column::same_shape;
 use crate::config::OnError;
-use crate::error::{FrameworkError, ModuleError};
+use crate::error::{EventPlace, FrameworkError, ModuleError};
 use crate::job::{EndKind, NodeKind, Schedule};
+use crate::module::BatchOrigin;
 use arrow::array::{Array, ArrayRef, BooleanArray, Int64Array, RecordBatch, UInt32Array};
 use std::any::Any;
 use std::time::Instant;
@@ -28,6 +29,7 @@ pub(crate) struct BatchRun<'s> {
     batch: EventBatch,
     rows: usize,
     first_event: u64,
+    origin: Option<BatchOrigin>,
     skipped: Vec<bool>,
     computed: Vec<Vec<bool>>,
     decisions: Vec<Vec<bool>>,
@@ -41,8 +43,14 @@ enum Outcome {
 }
 
 impl<'s> BatchRun<'s> {
-    /// Starts a batch whose first event has stream index `first_event`.
-    pub fn new(s: &'s Schedule, batch: EventBatch, first_event: u64, source: Timing) -> Self {
+    /// Starts a batch whose first event has stream index `first_event`, read from `origin`.
+    pub fn new(
+        s: &'s Schedule,
+        batch: EventBatch,
+        first_event: u64,
+        origin: Option<BatchOrigin>,
+        source: Timing,
+    ) -> Self {
         let rows = batch.num_rows();
         let stats = BatchStats {
             events: rows as u64,
@@ -62,6 +70,7 @@ impl<'s> BatchRun<'s> {
             batch,
             rows,
             first_event,
+            origin,
             skipped: vec![false; rows],
             computed: vec![Vec::new(); s.nodes.len()],
             decisions: vec![Vec::new(); s.nodes.len()],
@@ -431,7 +440,10 @@ impl<'s> BatchRun<'s> {
         FrameworkError::Module {
             label: n.label.clone(),
             type_name: n.type_name.clone(),
-            event: row.map(|r| self.event_number(r)),
+            event: row.map(|r| EventPlace {
+                number: self.event_number(r),
+                input: self.origin.as_ref().map(|o| o.describe(r)),
+            }),
             error: source,
         }
     }

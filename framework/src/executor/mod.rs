@@ -394,13 +394,13 @@ fn process(schedule: &Schedule, work: Work) -> Result<Processed, FrameworkError>
         error: e,
     };
     let start = Instant::now();
-    let part = work.pending.part();
+    let (part, origin) = (work.pending.part(), work.pending.origin().cloned());
     let record_batch = work.pending.materialize().map_err(source_error)?;
     check_schema(&schedule.source_schema, &record_batch).map_err(source_error)?;
     let mut timing = Timing::default();
     timing.record(work.read + start.elapsed(), record_batch.num_rows());
     let batch = EventBatch::from_record_batch(&record_batch);
-    let mut processed = BatchRun::new(schedule, batch, work.first_event, timing).run()?;
+    let mut processed = BatchRun::new(schedule, batch, work.first_event, origin, timing).run()?;
     processed.part = part;
     Ok(processed)
 }

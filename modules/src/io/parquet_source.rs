@@ -41,16 +41,28 @@ pub struct ParquetSourceParams {
 /// One opened input file.
 struct InputFile {
     path: PathBuf,
+    /// The path as errors name it.
+    name: Arc<str>,
     metadata: ArrowReaderMetadata,
     projection: ProjectionMask,
+}
+
+/// One row group of one file.
+#[derive(Debug, Clone, Copy)]
+struct Group {
+    file: usize,
+    index: usize,
+    rows: usize,
+    /// Its first row's number in the file.
+    first_row: u64,
 }
 
 /// Reads events from Parquet files in order.
 pub struct ParquetSource {
     files: Vec<Arc<InputFile>>,
     schema: SchemaRef,
-    /// Every row group of every file, in order, as (file, row group, rows): the parts.
-    groups: Vec<(usize, usize, usize)>,
+    /// Every row group of every file, in order: the parts.
+    groups: Vec<Group>,
     /// Position: the part, and its first row not yet handed out.
     group: usize,
     offset: usize,
@@ -85,17 +97,20 @@ impl Configurable for ParquetSource {
             files.push(Arc::new(file));
         }
         let schema = schema.ok_or_else(|| bad.none_left())?;
-        let groups: Vec<(usize, usize, usize)> = files
-            .iter()
-            .enumerate()
-            .flat_map(|(f, file)| {
-                let groups = file.metadata.metadata().row_groups();
-                groups
-                    .iter()
-                    .enumerate()
-                    .map(move |(g, group)| (f, g, group.num_rows() as usize))
-            })
-            .collect();
+        let mut groups = Vec::new();
+        for (file, input) in files.iter().enumerate() {
+            let mut first_row = 0;
+            for (index, group) in input.metadata.metadata().row_groups().iter().enumerate() {
+                let rows = group.num_rows() as usize;
+                groups.push(Group {
+                    file,
+                    index,
+                    rows,
+                    first_row,
+                });
+                first_row += rows as u64;
+            }
+        }
         Ok(ParquetSource {
             files,
             schema,
@@ -144,6 +159,7 @@ fn open(path: PathBuf, columns: Option<&[String]>) -> Result<(InputFile, SchemaR
     ));
     Ok((
         InputFile {
+            name: name.as_str().into(),
             path,
             metadata,
             projection,
@@ -197,7 +213,7 @@ impl Source for ParquetSource {
         Some(
             self.groups[self.group..self.end]
                 .iter()
-                .map(|g| g.2 as u64)
+                .map(|g| g.rows as u64)
                 .sum(),
         )
     }
@@ -212,7 +228,7 @@ impl Source for ParquetSource {
 
     /// Each row group of each file.
     fn parts(&self) -> Option<Vec<u64>> {
-        Some(self.groups.iter().map(|g| g.2 as u64).collect())
+        Some(self.groups.iter().map(|g| g.rows as u64).collect())
     }
 
     fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
@@ -228,18 +244,20 @@ impl Source for ParquetSource {
 
     fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
         while self.group < self.end {
-            let (f, rg, rows_in_group) = self.groups[self.group];
-            let left = rows_in_group - self.offset;
+            let g = self.groups[self.group];
+            let left = g.rows - self.offset;
             if left == 0 {
                 self.group += 1;
                 self.offset = 0;
                 continue;
             }
             let rows = left.min(max_rows);
-            let (file, offset, part) = (self.files[f].clone(), self.offset, self.group);
+            let (file, offset, part) = (self.files[g.file].clone(), self.offset, self.group);
             self.offset += rows;
-            let batch = PendingBatch::deferred(rows, move || decode(&file, rg, offset, rows));
-            return Ok(Some(batch.in_part(part)));
+            let name = file.name.clone();
+            let batch = PendingBatch::deferred(rows, move || decode(&file, g.index, offset, rows));
+            let first_row = g.first_row + offset as u64;
+            return Ok(Some(batch.in_part(part).from_input(name, Some(first_row))));
         }
         Ok(None)
     }

@@ -193,10 +193,11 @@ impl Source for RootSource {
             let rows = (end - self.next) as usize;
             let (tree, columns, start) = (file.tree.clone(), file.columns.clone(), self.next);
             self.next += rows as u64;
+            let name: Arc<str> = file.tree.path().display().to_string().into();
             let batch = PendingBatch::deferred(rows, move || {
                 tree.read(&columns, start, rows).map_err(error)
             });
-            return Ok(Some(batch.in_part(part)));
+            return Ok(Some(batch.in_part(part).from_input(name, Some(start))));
         }
         Ok(None)
     }

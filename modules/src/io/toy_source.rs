@@ -65,6 +65,8 @@ fn default_seed() -> u64 {
 /// to hand out and the generator-level filter.
 struct Stretch {
     generator: Arc<Generator>,
+    /// What errors call its events (`toy qcd events, seed 11`).
+    label: Arc<str>,
     /// The event numbers it generates (before the filter).
     generated: u64,
     next: u64,
@@ -154,11 +156,13 @@ impl Configurable for ToySource {
                 )));
             }
             let generator = Arc::new(Generator::new(process, p.seed));
+            let label: Arc<str> = format!("toy {} events, seed {}", s.process, p.seed).into();
             let mut next = p.first_event;
             while next < end {
                 let part_end = end.min(next.saturating_add(p.part_events));
                 stretches.push(Stretch {
                     generator: generator.clone(),
+                    label: label.clone(),
                     generated: part_end - next,
                     next,
                     end: part_end,
@@ -219,11 +223,11 @@ impl Source for ToySource {
                     self.current += 1;
                     continue;
                 }
-                let generator = stretch.generator.clone();
+                let (generator, label) = (stretch.generator.clone(), stretch.label.clone());
                 let batch = PendingBatch::deferred(kept.len(), move || {
                     generator.generate_events(&kept).map_err(toy_error)
                 });
-                return Ok(Some(batch.in_part(part)));
+                return Ok(Some(batch.in_part(part).from_input(label, None)));
             }
             let rows = (stretch.end - stretch.next).min(max_rows as u64) as usize;
             if rows == 0 {
@@ -231,11 +235,12 @@ impl Source for ToySource {
                 continue;
             }
             let (generator, first) = (stretch.generator.clone(), stretch.next);
+            let label = stretch.label.clone();
             stretch.next += rows as u64;
             let batch = PendingBatch::deferred(rows, move || {
                 generator.generate_batch(first, rows).map_err(toy_error)
             });
-            return Ok(Some(batch.in_part(part)));
+            return Ok(Some(batch.in_part(part).from_input(label, None)));
         }
         Ok(None)
     }
@@ -295,6 +300,12 @@ mod tests {
             pieces.extend(parts_read(source, 4));
         }
         assert_eq!(pieces, whole);
+        let mut source: ToySource = configure(params).unwrap();
+        let first = source.next_batch(4).unwrap().unwrap();
+        assert_eq!(
+            first.origin().unwrap().describe(2),
+            "toy hh4b events, seed 1"
+        );
         let refusal = refused::<ToySource>("process = 'qcd'\nevents = 3\npart_events = 0");
         assert!(
             refusal.iter().any(|m| m.contains("part_events")),

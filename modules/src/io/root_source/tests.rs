@@ -71,6 +71,28 @@ fn several_files_in_order_with_a_projection() {
     assert_eq!(all.slice(0, 300).columns(), all.slice(300, 300).columns());
 }
 
+/// Each batch says where its events are: the file and the entry of its first event, so an
+/// error on one event names both; each file is one part (the unit of `--shard`).
+#[test]
+fn batches_name_their_file_and_entries_and_files_are_the_parts() {
+    let (a, b) = (fixture("ntuple_uproot.root"), fixture("ntuple_vector.root"));
+    let mut s = root(&format!("files = ['{a}', '{b}']\ncolumns = ['HT']")).unwrap();
+    assert_eq!(s.parts(), Some(vec![300, 300]));
+    let mut seen = Vec::new();
+    while let Some(p) = s.next_batch(128).unwrap() {
+        seen.push((p.part(), p.origin().unwrap().describe(1)));
+    }
+    let expected: Vec<(usize, String)> =
+        [(0, a.as_str(), 1), (0, &a, 129), (0, &a, 257), (1, &b, 1)]
+            .into_iter()
+            .map(|(part, file, row)| (part, format!("row {row} of {file}")))
+            .collect();
+    assert_eq!(seen[..4], expected[..]);
+    let mut second = root(&format!("files = ['{a}', '{b}']\ncolumns = ['HT']")).unwrap();
+    second.keep_parts(1..2).unwrap();
+    assert_eq!(second.total_events(), Some(300));
+}
+
 #[test]
 fn missing_trees_branches_and_files_are_named() {
     let e = refused::<RootSource>(&format!(
