@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{hh4b, text};
+use common::{files_under, hh4b, text};
 use std::path::{Path, PathBuf};
 
 /// The skim job made small, in toy parts of 500 events.
@@ -53,34 +53,23 @@ fn whole_and_shards(job: &[&str], whole: &Path, sharded: &Path, n: usize) {
 
 /// Every file of `whole` is in `merged` with the same bytes, except the timing.
 fn same_files(whole: &Path, merged: &Path) -> Vec<PathBuf> {
-    let mut files = Vec::new();
-    let mut stack = vec![whole.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-                continue;
-            }
-            let relative = p.strip_prefix(whole).unwrap().to_path_buf();
-            if relative.file_name().unwrap() == "time_report.json" {
-                continue;
-            }
-            let other = merged.join(&relative);
-            assert!(
-                other.is_file(),
-                "{} is not in the merge",
-                relative.display()
-            );
-            assert!(
-                std::fs::read(&p).unwrap() == std::fs::read(&other).unwrap(),
-                "{} differs between the whole run and the merged shards",
-                relative.display()
-            );
-            files.push(relative);
-        }
+    let files: Vec<PathBuf> = files_under(whole)
+        .into_iter()
+        .filter(|f| f.file_name().unwrap() != "time_report.json")
+        .collect();
+    for relative in &files {
+        let other = merged.join(relative);
+        assert!(
+            other.is_file(),
+            "{} is not in the merge",
+            relative.display()
+        );
+        assert!(
+            std::fs::read(whole.join(relative)).unwrap() == std::fs::read(&other).unwrap(),
+            "{} differs between the whole run and the merged shards",
+            relative.display()
+        );
     }
-    files.sort();
     files
 }
 

@@ -8,7 +8,7 @@
 
 mod common;
 
-use common::{JETFREE_SMALL, hh4b, text};
+use common::{JETFREE_SMALL, files_under, hh4b, text};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -139,38 +139,27 @@ fn the_main_job_in_four_slurm_shards_fails_by_name_resubmits_and_equals_one_run(
     }
 
     let mut compared = 0;
-    let mut stack = vec![whole.clone()];
-    while let Some(dir) = stack.pop() {
-        for e in std::fs::read_dir(&dir).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-                continue;
+    for relative in files_under(&whole) {
+        let name = relative.file_name().unwrap().to_string_lossy();
+        let ours = std::fs::read(whole.join(&relative)).unwrap();
+        let theirs = std::fs::read(slurm.join(&relative))
+            .unwrap_or_else(|_| panic!("{} not merged", relative.display()));
+        match name.as_ref() {
+            "time_report.json" => continue,
+            // The report's timing lines differ; everything else is the same.
+            "report.md" => {
+                let untimed = |b: &[u8]| -> Vec<String> {
+                    String::from_utf8_lossy(b)
+                        .lines()
+                        .filter(|l| !l.contains(" events/s."))
+                        .map(str::to_string)
+                        .collect()
+                };
+                assert_eq!(untimed(&ours), untimed(&theirs), "report.md");
             }
-            let relative = p.strip_prefix(&whole).unwrap();
-            let name = relative.file_name().unwrap().to_string_lossy();
-            let (ours, theirs) = (
-                std::fs::read(&p).unwrap(),
-                std::fs::read(slurm.join(relative)),
-            );
-            let theirs = theirs.unwrap_or_else(|_| panic!("{} not merged", relative.display()));
-            match name.as_ref() {
-                "time_report.json" => continue,
-                // The report's timing lines differ; everything else is the same.
-                "report.md" => {
-                    let untimed = |b: &[u8]| -> Vec<String> {
-                        String::from_utf8_lossy(b)
-                            .lines()
-                            .filter(|l| !l.contains(" events/s."))
-                            .map(str::to_string)
-                            .collect()
-                    };
-                    assert_eq!(untimed(&ours), untimed(&theirs), "report.md");
-                }
-                _ => assert!(ours == theirs, "{} differs", relative.display()),
-            }
-            compared += 1;
+            _ => assert!(ours == theirs, "{} differs", relative.display()),
         }
+        compared += 1;
     }
     assert!(compared >= 40, "only {compared} files compared");
 }

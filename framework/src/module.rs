@@ -205,8 +205,9 @@ pub trait Source: Send {
         None
     }
 
-    /// From now on delivers only the events of `parts` (a range of [`Source::parts`]), as the
-    /// whole source would deliver them; batches keep their parts' numbers.
+    /// From now on delivers only the events of `parts` (a range within [`Source::parts`], as
+    /// the executor checks), as the whole source would deliver them; batches keep their parts'
+    /// numbers.
     fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
         let _ = parts;
         Err(ModuleError::batch(

@@ -147,3 +147,21 @@ const WIDE_REGION: [&str; 2] = [
 /// [`WIDE_REGION`]. The samples file's n_gen then no longer matches, which changes weights,
 /// not the plumbing.
 pub const JETFREE_SMALL: [&str; 6] = ["-s", SMALL, "-s", WIDE_REGION[0], "-s", WIDE_REGION[1]];
+
+/// Every file under `root`, relative to it, sorted.
+pub fn files_under(root: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p.strip_prefix(root).unwrap().to_path_buf());
+            }
+        }
+    }
+    files.sort();
+    files
+}

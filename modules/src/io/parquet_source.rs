@@ -232,12 +232,6 @@ impl Source for ParquetSource {
     }
 
     fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
-        if parts.start > parts.end || parts.end > self.groups.len() {
-            return Err(ModuleError::batch(format!(
-                "parts {parts:?} of {}",
-                self.groups.len()
-            )));
-        }
         (self.group, self.offset, self.end) = (parts.start, 0, parts.end);
         Ok(())
     }

@@ -164,12 +164,6 @@ impl Source for RootSource {
     }
 
     fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
-        if parts.start > parts.end || parts.end > self.files.len() {
-            return Err(ModuleError::batch(format!(
-                "parts {parts:?} of {}",
-                self.files.len()
-            )));
-        }
         (self.file, self.next, self.end) = (parts.start, 0, parts.end);
         Ok(())
     }

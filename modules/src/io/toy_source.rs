@@ -202,12 +202,6 @@ impl Source for ToySource {
     }
 
     fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
-        if parts.start > parts.end || parts.end > self.stretches.len() {
-            return Err(ModuleError::batch(format!(
-                "parts {parts:?} of {}",
-                self.stretches.len()
-            )));
-        }
         (self.current, self.end) = (parts.start, parts.end);
         Ok(())
     }
