@@ -196,6 +196,26 @@ impl Job {
             }
         }
 
+        // A module that failed to build has reported it; its products are not known, so a
+        // column of one (`label.x`) is not checked rather than reported as missing.
+        let unbuilt: Vec<String> = config
+            .modules
+            .iter()
+            .map(|m| m.label.clone())
+            .filter(|l| !defined.iter().any(|d| &d.config.label == l))
+            .collect();
+        let of_unbuilt = |name: &str| {
+            name.split_once('.')
+                .is_some_and(|(label, _)| unbuilt.iter().any(|u| u == label))
+        };
+        let checkable = |specs: &[ColumnSpec]| -> Vec<ColumnSpec> {
+            specs
+                .iter()
+                .filter(|c| !of_unbuilt(&c.name))
+                .cloned()
+                .collect()
+        };
+
         // Columns known before the first event: the source's, then every product.
         let mut available: Vec<FieldRef> = source
             .as_ref()
@@ -255,7 +275,7 @@ impl Job {
         for (node, (place, consumes)) in nodes.iter_mut().zip(&node_consumes) {
             node.deps = check_consumes(
                 place,
-                consumes,
+                &checkable(consumes),
                 &available,
                 &producer_of,
                 &where_from,
@@ -341,7 +361,7 @@ impl Job {
                     let consumes = a.consumes();
                     let deps = check_consumes(
                         &place,
-                        &consumes,
+                        &checkable(&consumes),
                         &trigger_fields,
                         &producer_of,
                         &where_from,
@@ -354,9 +374,13 @@ impl Job {
                     )
                 }
                 Built::Output(o) => {
+                    let patterns: Option<Vec<String>> = keys
+                        .columns
+                        .as_ref()
+                        .map(|ps| ps.iter().filter(|p| !of_unbuilt(p)).cloned().collect());
                     let fields = resolve_columns(
                         &place,
-                        keys.columns.as_deref(),
+                        patterns.as_deref(),
                         &trigger_fields,
                         &mut column_errors,
                     );

@@ -334,6 +334,29 @@ fn all_problems_are_reported_with_labels() {
     assert_eq!(e.len(), 3, "{e:?}");
 }
 
+/// The products of a module that failed to build are not known: asking for one is not a
+/// second problem, while a column nobody produces still is.
+#[test]
+fn columns_of_a_module_that_failed_to_build_are_not_reported_twice() {
+    let text = format!(
+        "{HEAD}[modules.s]\ntype = 'Scale'\ninput = 'x'\ntag = 'v'\nfactr = 3.0\n\
+         [modules.f]\ntype = 'Above'\ncolumn = 's.y'\nthreshold = 0.0\n\
+         [modules.out]\ntype = 'Capture'\ntag = 'u'\ncolumns = ['x', 's.*', 'nobody.z']\n\
+         [paths]\np = ['f']\n[endpaths]\ne = ['out']\n"
+    );
+    let e = errors(&text);
+    assert!(
+        e.iter().any(|m| m.contains("unknown parameter 'factr'")),
+        "{e:?}"
+    );
+    assert!(
+        e.iter()
+            .any(|m| m.contains("columns: 'nobody.z' matches no column")),
+        "{e:?}"
+    );
+    assert_eq!(e.len(), 2, "{e:?}");
+}
+
 #[test]
 fn wrong_types_cycles_and_misplaced_modules_are_refused() {
     let text = format!(
