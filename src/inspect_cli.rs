@@ -40,7 +40,6 @@ pub fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
     let ctx = BuildContext {
         label: "source".into(),
         out_dir: std::env::temp_dir(),
-        batch_size: events.max(1),
     };
     let mut source: Box<dyn Source> = match format_of(path)? {
         Format::Root => {

@@ -93,7 +93,6 @@ pub fn context(out_dir: impl Into<PathBuf>) -> BuildContext {
     BuildContext {
         label: "test".into(),
         out_dir: out_dir.into(),
-        batch_size: 1024,
     }
 }
 

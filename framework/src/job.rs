@@ -108,7 +108,6 @@ impl Job {
         let ctx = |label: &str| BuildContext {
             label: label.to_string(),
             out_dir: out_dir.clone(),
-            batch_size: config.process.batch_size,
         };
         if config.process.batch_size == 0 {
             errors.push(ConfigError::new(

@@ -50,8 +50,6 @@ pub struct BuildContext {
     pub label: String,
     /// The run's output directory; output files are relative to it.
     pub out_dir: PathBuf,
-    /// Events per batch the framework asks sources for.
-    pub batch_size: usize,
 }
 
 impl BuildContext {
