@@ -116,7 +116,7 @@ fn scores_match_onnxruntime() {
 fn results_do_not_depend_on_the_thread_count() {
     let jets = reference();
     let batch = events(&jets, 3);
-    let t = tagger("write_probs = true\nbatch_size = 5");
+    let t = tagger("write_probs = true\nitems_per_call = 5");
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -181,6 +181,8 @@ fn bad_constituent_indices_name_the_jet_and_event() {
 fn a_missing_model_is_a_build_error_naming_the_file() {
     let err = configure::<SophonAK4>("jets = 'ak4'\nmodel = 'no/such/sophon.onnx'").unwrap_err();
     assert!(err[0].contains("no/such/sophon.onnx"), "{err:?}");
-    let err = configure::<SophonAK4>("jets = 'ak4'\nbatch_size = 0").unwrap_err();
-    assert!(err[0].contains("batch_size"), "{err:?}");
+    let err = configure::<SophonAK4>("jets = 'ak4'\nitems_per_call = 0").unwrap_err();
+    assert!(err[0].contains("items_per_call"), "{err:?}");
+    let err = configure::<SophonAK4>("jets = 'ak4'\nbatch_size = 8").unwrap_err();
+    assert!(err[0].contains("batch_size is now items_per_call"), "{err:?}");
 }

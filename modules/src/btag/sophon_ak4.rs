@@ -46,7 +46,7 @@ fn default_model() -> PathBuf {
 fn default_max_constituents() -> usize {
     128
 }
-fn default_batch_size() -> usize {
+fn default_items_per_call() -> usize {
     16
 }
 
@@ -77,8 +77,12 @@ pub struct SophonAK4Params {
     #[serde(default)]
     pub write_probs: bool,
     /// Jets per model call (jets of similar constituent count are batched together).
-    #[serde(default = "default_batch_size")]
-    pub batch_size: usize,
+    #[serde(default = "default_items_per_call")]
+    pub items_per_call: usize,
+    /// The former name of `items_per_call`, refused with a pointer to it (the job's events
+    /// per batch are `[process] batch_size`).
+    #[serde(default)]
+    pub batch_size: Option<usize>,
 }
 
 /// Tags jets with SophonAK4; products `prob_b`, `prob_c`, `prob_l` and optionally `probs`.
@@ -101,9 +105,12 @@ impl Configurable for SophonAK4 {
     type Params = SophonAK4Params;
 
     fn build(p: SophonAK4Params, _ctx: &BuildContext) -> Result<Self, ModuleError> {
-        if p.max_constituents == 0 || p.batch_size == 0 {
+        if p.batch_size.is_some() {
+            return Err(ModuleError::batch(crate::onnx::RENAMED_BATCH_SIZE));
+        }
+        if p.max_constituents == 0 || p.items_per_call == 0 {
             return Err(ModuleError::batch(
-                "max_constituents and batch_size must be at least 1",
+                "max_constituents and items_per_call must be at least 1",
             ));
         }
         if p.pt_min.is_nan() || p.abs_eta_max.is_some_and(|e| e.is_nan() || e <= 0.0) {
@@ -124,7 +131,7 @@ impl Configurable for SophonAK4 {
             abs_eta_max: p.abs_eta_max.unwrap_or(f64::INFINITY),
             write_probs: p.write_probs,
             batching: Batching {
-                max_batch: p.batch_size,
+                max_batch: p.items_per_call,
             },
         })
     }

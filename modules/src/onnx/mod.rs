@@ -26,3 +26,7 @@ mod test_models;
 pub use fold_if::{FoldedIf, fold_static_ifs};
 pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};
 pub use runner::{Batching, SequenceItem, plan_batches, profile_items, run_items};
+
+/// What a model module (`ParTClassifier`, `SophonAK4`) says to the former `batch_size` key.
+pub const RENAMED_BATCH_SIZE: &str = "batch_size is now items_per_call: the events (jets) per \
+     model call; the job's events per batch are [process] batch_size";

@@ -39,7 +39,7 @@ fn default_signal_classes() -> usize {
 fn default_true() -> bool {
     true
 }
-fn default_batch_size() -> usize {
+fn default_items_per_call() -> usize {
     16
 }
 
@@ -68,8 +68,12 @@ pub struct ParTClassifierParams {
     #[serde(default = "default_true")]
     pub real_length: bool,
     /// Events per model call (events of similar particle count are batched together).
-    #[serde(default = "default_batch_size")]
-    pub batch_size: usize,
+    #[serde(default = "default_items_per_call")]
+    pub items_per_call: usize,
+    /// The former name of `items_per_call`, refused with a pointer to it (the job's events
+    /// per batch are `[process] batch_size`).
+    #[serde(default)]
+    pub batch_size: Option<usize>,
 }
 
 /// Classifies events with an ensemble of ParT models; products `scores`, `d`, `d_qcd`,
@@ -95,9 +99,12 @@ impl Configurable for ParTClassifier {
     type Params = ParTClassifierParams;
 
     fn build(p: ParTClassifierParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
-        if p.models.is_empty() || p.batch_size == 0 {
+        if p.batch_size.is_some() {
+            return Err(ModuleError::batch(crate::onnx::RENAMED_BATCH_SIZE));
+        }
+        if p.models.is_empty() || p.items_per_call == 0 {
             return Err(ModuleError::batch(
-                "'models' must name at least one file and batch_size be at least 1",
+                "'models' must name at least one file and items_per_call be at least 1",
             ));
         }
         if p.signal_classes >= p.classes {
@@ -162,7 +169,7 @@ impl Configurable for ParTClassifier {
                 Length::Fixed
             },
             batching: Batching {
-                max_batch: p.batch_size,
+                max_batch: p.items_per_call,
             },
             empty: AtomicU64::new(0),
             config_path: p.data_config,
