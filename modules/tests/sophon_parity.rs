@@ -184,5 +184,8 @@ fn a_missing_model_is_a_build_error_naming_the_file() {
     let err = configure::<SophonAK4>("jets = 'ak4'\nitems_per_call = 0").unwrap_err();
     assert!(err[0].contains("items_per_call"), "{err:?}");
     let err = configure::<SophonAK4>("jets = 'ak4'\nbatch_size = 8").unwrap_err();
-    assert!(err[0].contains("batch_size is now items_per_call"), "{err:?}");
+    assert!(
+        err[0].contains("batch_size is now items_per_call"),
+        "{err:?}"
+    );
 }
