@@ -48,3 +48,25 @@ pub fn registry() -> Registry {
     r.add_output::<io::ParquetOutput>();
     r
 }
+
+#[cfg(test)]
+mod tests {
+    /// `hh4b describe` is the modules' manual: every type is registered once, says what it
+    /// does, and documents every parameter.
+    #[test]
+    fn every_module_type_is_unique_and_every_parameter_documented() {
+        let registry = super::registry();
+        let types = registry.types();
+        let mut names: Vec<&str> = types.iter().map(|t| t.name).collect();
+        names.sort_unstable();
+        let before = names.len();
+        names.dedup();
+        assert_eq!(names.len(), before, "a type name is registered twice");
+        for t in types {
+            assert!(!t.summary.trim().is_empty(), "{} has no summary", t.name);
+            for p in t.params() {
+                assert!(!p.doc.trim().is_empty(), "{}.{} has no doc", t.name, p.name);
+            }
+        }
+    }
+}
