@@ -3,11 +3,12 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use hh4b_framework::anchors::{absolute, shown};
+use hh4b_framework::config::framework_keys;
 use hh4b_framework::executor::{RunOptions, RunSummary, run};
 use hh4b_framework::report::Table;
 use hh4b_framework::shard::Shard;
 use hh4b_framework::workflow::is_workflow;
-use hh4b_framework::{Config, FrameworkError, Job, ModuleKind};
+use hh4b_framework::{Config, FrameworkError, Job};
 use hh4b_yields::queries::NamedResult;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -363,43 +364,13 @@ fn describe(name: Option<&str>) -> Result<()> {
     };
     println!("{} ({}): {}\n", m.name, m.kind, m.summary);
     let mut t = Table::new(&["parameter", "type", "default", "doc"]);
-    for p in m.params() {
+    for p in m.params().into_iter().chain(framework_keys(m.kind)) {
         let default = if p.required {
             "(required)".to_string()
         } else {
             p.default.unwrap_or_else(|| "none".into())
         };
         t.row(vec![p.name, p.type_desc, default, p.doc]);
-    }
-    if matches!(m.kind, ModuleKind::Analyzer | ModuleKind::Output) {
-        t.row(vec![
-            "select_events".into(),
-            "array of string".into(),
-            "[]".into(),
-            "Only events that passed any of these paths (all events if empty).".into(),
-        ]);
-    }
-    if m.kind == ModuleKind::Source {
-        t.row(vec![
-            "rename".into(),
-            "table of string".into(),
-            "{}".into(),
-            "New column names: { new = \"source column\" } (any source).".into(),
-        ]);
-        t.row(vec![
-            "cast".into(),
-            "table of string".into(),
-            "{}".into(),
-            "Column types after renaming: { column = \"int32\" }; lists cast their items.".into(),
-        ]);
-    }
-    if m.kind == ModuleKind::Output {
-        t.row(vec![
-            "columns".into(),
-            "array of string".into(),
-            "all".into(),
-            "Columns to write: names or globs (part_*, ak4.*), in this order.".into(),
-        ]);
     }
     print!("{}", t.render());
     Ok(())

@@ -63,6 +63,52 @@ pub struct ModuleConfig {
     pub params: toml::Table,
 }
 
+/// The keys the framework itself reads from a module's table, documented for
+/// `hh4b describe` beside the module's own parameters: `select_events` (analyzers and
+/// outputs), `columns` (outputs), `rename` and `cast` (sources).
+pub fn framework_keys(kind: crate::module::ModuleKind) -> Vec<crate::params::ParamDoc> {
+    use crate::module::ModuleKind;
+    let key = |name: &str, type_desc: &str, default: &str, doc: &str| crate::params::ParamDoc {
+        name: name.into(),
+        type_desc: type_desc.into(),
+        default: Some(default.into()),
+        required: false,
+        doc: doc.into(),
+    };
+    let mut keys = Vec::new();
+    if matches!(kind, ModuleKind::Analyzer | ModuleKind::Output) {
+        keys.push(key(
+            "select_events",
+            "array of string",
+            "[]",
+            "Only events that passed any of these paths (all events if empty).",
+        ));
+    }
+    if kind == ModuleKind::Output {
+        keys.push(key(
+            "columns",
+            "array of string",
+            "all",
+            "Columns to write: names or globs (part_*, ak4.*), in this order.",
+        ));
+    }
+    if kind == ModuleKind::Source {
+        keys.push(key(
+            "rename",
+            "table of string",
+            "{}",
+            "New column names: { new = \"source column\" } (any source).",
+        ));
+        keys.push(key(
+            "cast",
+            "table of string",
+            "{}",
+            "Column types after renaming: { column = \"int32\" }; lists cast their items.",
+        ));
+    }
+    keys
+}
+
 /// The keys the framework reads from an analyzer's or output's table.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct EndModuleKeys {
