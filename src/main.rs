@@ -1,6 +1,6 @@
 //! `hh4b`: the command line over the framework and modules crates.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use hh4b_framework::anchors::{absolute, shown};
 use hh4b_framework::config::framework_keys;
@@ -14,7 +14,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod btag_wp_cli;
+mod fit_masses_cli;
+mod generate_cli;
 mod inspect_cli;
+mod job_table;
 mod model_bench_cli;
 mod shard_cli;
 mod stats_cli;
@@ -118,38 +121,10 @@ enum Command {
         command: stats_cli::StatsCommand,
     },
     /// Writes toy events of one process to a Parquet file.
-    Generate {
-        /// hh4b, h1h2, zz4b, zh4b, qcd or ttbar.
-        #[arg(long)]
-        process: String,
-        /// Number of events.
-        #[arg(short = 'n', long)]
-        events: u64,
-        /// Random seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Output Parquet file.
-        #[arg(short = 'o', long)]
-        output: PathBuf,
-        /// Threads generating events (the file is the same for any number).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
+    Generate(generate_cli::GenerateArgs),
     /// Fits (m1, m2) per row of a Parquet file of classifier scores (136 or 138 per row):
     /// writes m1, m2, status, chi2, maxbin_m1, maxbin_m2.
-    FitMasses {
-        /// Input Parquet file with one list column of scores per event.
-        input: PathBuf,
-        /// Output Parquet file.
-        #[arg(short = 'o', long)]
-        output: PathBuf,
-        /// The scores column.
-        #[arg(long, default_value = hh4b_modules::massfit::fit_masses::DEFAULT_COLUMN)]
-        column: String,
-        /// Worker threads (0 = one per core; the output is the same for any number).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
+    FitMasses(fit_masses_cli::FitMassesArgs),
 }
 
 fn main() -> ExitCode {
@@ -221,32 +196,9 @@ fn execute(command: Command) -> Result<()> {
         Command::Yields(args) => yields_cli::yields(args),
         Command::WpScan(args) => yields_cli::wp_scan(args),
         Command::Roc(args) => yields_cli::roc(args),
-        Command::Generate {
-            process,
-            events,
-            seed,
-            output,
-            threads,
-        } => generate(&process, events, seed, &output, threads),
-        Command::FitMasses {
-            input,
-            output,
-            column,
-            threads,
-        } => fit_masses(&input, &output, &column, threads),
+        Command::Generate(args) => generate_cli::execute(args),
+        Command::FitMasses(args) => fit_masses_cli::execute(args),
     }
-}
-
-fn fit_masses(input: &Path, output: &Path, column: &str, threads: usize) -> Result<()> {
-    let s = hh4b_modules::massfit::fit_masses::fit_masses(input, output, column, threads, true)?;
-    let statuses: Vec<String> = s.statuses.iter().map(|(k, n)| format!("{k} {n}")).collect();
-    println!(
-        "fitted {} rows ({}); wrote {}",
-        s.rows,
-        statuses.join(", "),
-        s.output.display()
-    );
-    Ok(())
 }
 
 fn print_warnings(warnings: &[String]) {
@@ -320,29 +272,6 @@ fn print_summary(summary: &RunSummary, quiet: bool) {
     for f in &summary.files {
         println!("wrote {}", shown(f).display());
     }
-}
-
-fn generate(process: &str, events: u64, seed: u64, output: &Path, threads: usize) -> Result<()> {
-    let dir = output
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let file = output
-        .file_name()
-        .context("-o needs a file name")?
-        .to_string_lossy();
-    let quote = |s: &str| toml::Value::String(s.to_string()).to_string();
-    let text = format!(
-        "[process]\nname = \"generate\"\nthreads = {threads}\n\
-         [source]\ntype = \"ToySource\"\nprocess = {}\nevents = {events}\nseed = {seed}\n\
-         [modules.write]\ntype = \"ParquetOutput\"\nfile = {}\n\
-         [endpaths]\nwrite = [\"write\"]\n",
-        quote(process),
-        quote(&file)
-    );
-    run_job(Config::from_toml_str(&text)?, absolute(dir), true, true)?;
-    println!("wrote {events} {process} events to {}", output.display());
-    Ok(())
 }
 
 fn describe(name: Option<&str>) -> Result<()> {

@@ -3,7 +3,6 @@
 
 mod correction_apply;
 mod correction_derive;
-pub mod fit_masses;
 mod fit_settings;
 mod mass_ensemble;
 mod mass_fit;
