@@ -73,7 +73,7 @@ pub fn execute(args: BtagWpArgs) -> Result<()> {
             .out
             .unwrap_or_else(|| Path::new("out").join(&config.process.name)),
     );
-    crate::run_job(config, out.clone(), true, false)?;
+    crate::run_cli::run_job(config, out.clone(), true, false)?;
     let table = out.join("btag_wp.txt");
     let text = std::fs::read_to_string(&table)
         .with_context(|| format!("cannot read {}", table.display()))?;

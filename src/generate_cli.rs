@@ -72,7 +72,7 @@ pub fn execute(a: GenerateArgs) -> Result<()> {
         .context("-o needs a file name")?
         .to_string_lossy()
         .into_owned();
-    crate::run_job(job(&a, &file)?, absolute(dir), true, true)?;
+    crate::run_cli::run_job(job(&a, &file)?, absolute(dir), true, true)?;
     println!(
         "wrote {} {} events to {}",
         a.events,

@@ -35,7 +35,25 @@ fn format_of(path: &Path) -> Result<Format> {
 }
 
 /// Prints the schema report and the first `events` events of `path`.
-pub fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
+/// The arguments of `hh4b inspect`.
+#[derive(clap::Args)]
+pub struct InspectArgs {
+    /// A ROOT or Parquet file.
+    file: std::path::PathBuf,
+    /// Events to show.
+    #[arg(short = 'n', long, default_value_t = 3)]
+    events: usize,
+    /// The TTree of a ROOT file.
+    #[arg(long, default_value = "tree")]
+    tree: String,
+}
+
+/// `hh4b inspect ...`.
+pub fn execute(a: InspectArgs) -> Result<()> {
+    inspect(&a.file, &a.tree, a.events)
+}
+
+fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
     let files = vec![path.display().to_string()];
     let ctx = BuildContext {
         label: "source".into(),

@@ -10,7 +10,7 @@ use crate::workflow_report::{PassOutcome, write_report};
 use anyhow::{Context, Result, bail};
 use hh4b_framework::anchors::{absolute, shown};
 use hh4b_framework::atomic_file::write_atomic;
-use hh4b_framework::executor::{RunOptions, RunSummary, ShardInput, ShardState, merge, run};
+use hh4b_framework::executor::{RunOptions, RunSummary, ShardInput, ShardState, run};
 use hh4b_framework::report::{TimeReport, TrigReport};
 use hh4b_framework::shard::Shard;
 use hh4b_framework::workflow::{Workflow, is_workflow};
@@ -173,7 +173,7 @@ pub fn run_shard(
 
 fn run_and_save(config: Config, dir: &Path, mut manifest: Manifest, quiet: bool) -> Result<()> {
     let job = Job::build(config, &hh4b_modules::registry(), dir.to_path_buf())?;
-    crate::print_warnings(&job.warnings);
+    crate::run_cli::print_warnings(&job.warnings);
     let options = RunOptions {
         progress: !quiet,
         shard: Some(manifest.shard),
@@ -189,7 +189,7 @@ fn run_and_save(config: Config, dir: &Path, mut manifest: Manifest, quiet: bool)
     let json = serde_json::to_vec_pretty(&manifest)?;
     write_atomic(&dir.join(MANIFEST), &json)
         .with_context(|| format!("cannot write {}", dir.join(MANIFEST).display()))?;
-    crate::print_summary(&summary, quiet);
+    crate::run_cli::print_summary(&summary, quiet);
     Ok(())
 }
 
@@ -238,9 +238,26 @@ fn shard_dirs_in(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(found.into_iter().map(|(_, p)| p).collect())
 }
 
+/// The arguments of `hh4b merge`.
+#[derive(clap::Args)]
+pub struct MergeArgs {
+    /// The job's (or pass's) output directory: where the merged outputs go.
+    out: PathBuf,
+    /// Shard directories (default: every shard-I-of-N in OUT).
+    shards: Vec<PathBuf>,
+    /// No report tables.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `hh4b merge ...`.
+pub fn merge(a: MergeArgs) -> Result<()> {
+    merge_shards(&a.out, a.shards, a.quiet)
+}
+
 /// `hh4b merge OUT [SHARD_DIR...]`: checks that the shards are exactly the N of one config
 /// and commit, then merges them into `out` (the shards found in `out` when none are given).
-pub fn merge_shards(out: &Path, dirs: Vec<PathBuf>, quiet: bool) -> Result<()> {
+fn merge_shards(out: &Path, dirs: Vec<PathBuf>, quiet: bool) -> Result<()> {
     let out = absolute(out);
     let dirs: Vec<PathBuf> = match dirs.is_empty() {
         true => shard_dirs_in(&out)?,
@@ -286,12 +303,12 @@ pub fn merge_shards(out: &Path, dirs: Vec<PathBuf>, quiet: bool) -> Result<()> {
     let analysis = crate::yields_cli::analysis_section(&t.config, &first.config_as_given)?;
     let threads = t.config.process.threads;
     let job = Job::build(t.config, &hh4b_modules::registry(), out.clone())?;
-    crate::print_warnings(&job.warnings);
-    let summary = merge(job, &shards)?;
-    crate::print_summary(&summary, quiet);
+    crate::run_cli::print_warnings(&job.warnings);
+    let summary = hh4b_framework::executor::merge(job, &shards)?;
+    crate::run_cli::print_summary(&summary, quiet);
     let results = match analysis {
         Some(analysis) => {
-            crate::warn_skipped_files(&summary);
+            crate::run_cli::warn_skipped_files(&summary);
             crate::yields_cli::run_analysis(&analysis, &out, threads)?
         }
         None => Vec::new(),

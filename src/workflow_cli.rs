@@ -35,8 +35,9 @@ pub fn run(path: &Path, out: Option<PathBuf>, overrides: &[String], quiet: bool)
             shown(&dir).display()
         );
         let origin = pass.file.display().to_string();
-        let (summary, results) = crate::run_pass(pass.config.clone(), &origin, &dir, quiet)
-            .map_err(|e| in_pass(e, pass))?;
+        let (summary, results) =
+            crate::run_cli::run_pass(pass.config.clone(), &origin, &dir, quiet)
+                .map_err(|e| in_pass(e, pass))?;
         outcomes.push(PassOutcome {
             name: pass.name().to_string(),
             file: pass.file.clone(),
@@ -84,7 +85,7 @@ pub fn validate(path: &Path, overrides: &[String]) -> Result<()> {
         let dir = Workflow::pass_dir(&out, pass);
         match Job::build(pass.config.clone(), &hh4b_modules::registry(), dir) {
             Ok(job) => {
-                crate::print_warnings(&job.warnings);
+                crate::run_cli::print_warnings(&job.warnings);
                 println!("{origin}: OK");
             }
             Err(FrameworkError::Config(errors)) if i > 0 => {
