@@ -2,7 +2,7 @@
 //! one-off job (ParquetSource → MassFit → ParquetOutput) that writes the products as `m1`,
 //! ... (not `fit.m1`) so that studies outside the framework read plain column names.
 
-use crate::job_table::{document, int, string, strings, table};
+use crate::job_table::{document, int, output_place, string, strings, table};
 use anyhow::{Context, Result};
 use clap::Args;
 use hh4b_framework::arrow::array::{Array, AsArray};
@@ -81,21 +81,11 @@ fn job(input: &Path, column: &str, threads: usize, file: &str) -> Result<Config>
 /// `hh4b fit-masses ...`: fits every row and writes [`PRODUCTS`] per row to the output, which
 /// appears only once complete; prints the rows and their statuses.
 pub fn execute(a: FitMassesArgs) -> Result<()> {
-    let name = a
-        .output
-        .file_name()
-        .with_context(|| format!("{}: not a file name", a.output.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let dir = a
-        .output
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+    let (dir, name) = output_place(&a.output)?;
     let job = Job::build(
         job(&a.input, &a.column, a.threads, &name)?,
         &hh4b_modules::registry(),
-        dir.to_path_buf(),
+        dir,
     )?;
     let options = RunOptions {
         progress: true,

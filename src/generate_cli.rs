@@ -1,12 +1,12 @@
 //! `hh4b generate`: toy events of one process to a Parquet file, through a one-off job
 //! (ToySource → ParquetOutput).
 
-use crate::job_table::{document, int, string, strings, table};
-use anyhow::{Context, Result};
+use crate::job_table::{document, int, output_place, string, strings, table};
+use anyhow::Result;
 use clap::Args;
 use hh4b_framework::Config;
 use hh4b_framework::anchors::absolute;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The arguments of `hh4b generate`.
 #[derive(Args)]
@@ -61,18 +61,8 @@ fn job(a: &GenerateArgs, file: &str) -> Result<Config> {
 
 /// `hh4b generate ...`.
 pub fn execute(a: GenerateArgs) -> Result<()> {
-    let dir = a
-        .output
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let file = a
-        .output
-        .file_name()
-        .context("-o needs a file name")?
-        .to_string_lossy()
-        .into_owned();
-    crate::run_cli::run_job(job(&a, &file)?, absolute(dir), true, true)?;
+    let (dir, file) = output_place(&a.output)?;
+    crate::run_cli::run_job(job(&a, &file)?, absolute(&dir), true, true)?;
     println!(
         "wrote {} {} events to {}",
         a.events,

@@ -28,6 +28,21 @@ pub fn int(n: u64) -> Value {
     Value::Integer(n.min(i64::MAX as u64) as i64)
 }
 
+/// A one-off job's output file as (the job's output directory, the file's name in it).
+pub fn output_place(output: &std::path::Path) -> anyhow::Result<(std::path::PathBuf, String)> {
+    use anyhow::Context;
+    let name = output
+        .file_name()
+        .with_context(|| format!("{}: not a file name", output.display()))?
+        .to_string_lossy()
+        .into_owned();
+    let dir = output
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    Ok((dir.to_path_buf(), name))
+}
+
 /// The document, as `Config::from_table` takes it.
 pub fn document(value: Value) -> Table {
     match value {
