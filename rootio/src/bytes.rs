@@ -30,6 +30,21 @@ impl<'a> Cursor<'a> {
         Ok(out)
     }
 
+    /// Where the next read starts.
+    pub(crate) fn pos(&self) -> usize {
+        self.pos
+    }
+
+    /// Moves to byte `pos` (at most the end: a later read then reports the short read).
+    pub(crate) fn set_pos(&mut self, pos: usize) {
+        self.pos = pos.min(self.buf.len());
+    }
+
+    /// Skips `n` bytes.
+    pub(crate) fn skip(&mut self, n: usize) -> Result<(), ShortRead> {
+        self.take(n).map(|_| ())
+    }
+
     /// One byte.
     pub(crate) fn u8(&mut self) -> Result<u8, ShortRead> {
         Ok(self.array::<1>()?[0])
@@ -43,6 +58,11 @@ impl<'a> Cursor<'a> {
     /// A big-endian i32.
     pub(crate) fn i32(&mut self) -> Result<i32, ShortRead> {
         self.array().map(i32::from_be_bytes)
+    }
+
+    /// A big-endian u32.
+    pub(crate) fn u32(&mut self) -> Result<u32, ShortRead> {
+        self.array().map(u32::from_be_bytes)
     }
 
     /// A big-endian i64.
@@ -65,6 +85,14 @@ impl<'a> Cursor<'a> {
             n => usize::from(n),
         };
         Ok(String::from_utf8_lossy(self.take(len)?).into_owned())
+    }
+
+    /// A C string: the bytes up to a zero byte, which is skipped.
+    pub(crate) fn c_string(&mut self) -> Result<String, ShortRead> {
+        let rest = &self.buf[self.pos..];
+        let len = rest.iter().position(|&b| b == 0).ok_or(ShortRead)?;
+        self.pos += len + 1;
+        Ok(String::from_utf8_lossy(&rest[..len]).into_owned())
     }
 }
 

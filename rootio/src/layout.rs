@@ -6,7 +6,13 @@
 //! | `float[3]` | N values per entry | `List<T>` |
 //! | `float[]` (a leaf counted by another branch, `x[n]`) | entry offsets in the basket | `List<T>` |
 //! | `vector<float>`, `std::vector<int>` | entry offsets; a 10-byte header per entry | `List<T>` |
+//! | a number member of a split `TClonesArray` or STL collection (`Coll.PT`) | entry offsets | `List<T>` |
+//!
+//! [`describe`] finds a branch's type and layout from its metadata; anything else (objects,
+//! `TRefArray`, `TLorentzVector`, arrays inside a collection's objects, leaf lists) gets the
+//! reason it is not read, naming its type.
 
+use crate::meta::{BranchMeta, MemberTypes};
 use arrow::datatypes::{DataType, Field};
 use std::sync::Arc;
 
@@ -89,6 +95,70 @@ impl Element {
         }
     }
 
+    /// Its C++ name, as a branch's type shows it.
+    pub fn cpp_name(self) -> &'static str {
+        match self {
+            Element::Bool => "bool",
+            Element::I8 => "int8_t",
+            Element::U8 => "uint8_t",
+            Element::I16 => "int16_t",
+            Element::U16 => "uint16_t",
+            Element::I32 => "int32_t",
+            Element::U32 => "uint32_t",
+            Element::I64 => "int64_t",
+            Element::U64 => "uint64_t",
+            Element::F32 => "float",
+            Element::F64 => "double",
+        }
+    }
+
+    /// The element of a leaf class (`TLeafF`), if it holds numbers.
+    fn of_leaf(class: &str, unsigned: bool) -> Option<Element> {
+        let signed = match class {
+            "TLeafO" => return Some(Element::Bool),
+            "TLeafF" => return Some(Element::F32),
+            "TLeafD" => return Some(Element::F64),
+            "TLeafB" => Element::I8,
+            "TLeafS" => Element::I16,
+            "TLeafI" => Element::I32,
+            "TLeafL" | "TLeafG" => Element::I64,
+            _ => return None,
+        };
+        Some(match unsigned {
+            false => signed,
+            true => signed.unsigned(),
+        })
+    }
+
+    fn unsigned(self) -> Element {
+        match self {
+            Element::I8 => Element::U8,
+            Element::I16 => Element::U16,
+            Element::I32 => Element::U32,
+            Element::I64 => Element::U64,
+            other => other,
+        }
+    }
+
+    /// The element of a streamer type code (`TStreamerInfo::EReadWrite`), if it is a number
+    /// stored as itself (`Double32_t` and `Float16_t`, stored packed, are not).
+    fn of_streamer_type(code: i32) -> Option<Element> {
+        Some(match code {
+            1 => Element::I8,
+            2 => Element::I16,
+            3 | 6 => Element::I32,
+            4 | 16 => Element::I64,
+            5 => Element::F32,
+            8 => Element::F64,
+            11 => Element::U8,
+            12 => Element::U16,
+            13 => Element::U32,
+            14 | 17 => Element::U64,
+            18 => Element::Bool,
+            _ => return None,
+        })
+    }
+
     /// The element named by a C++ or ROOT type name, if it is a number type.
     pub fn from_cpp(name: &str) -> Option<Element> {
         Some(match name.trim() {
@@ -157,6 +227,143 @@ impl Layout {
                 false,
             ))),
         }
+    }
+}
+
+/// ROOT's `fType` of a `TBranchElement` holding a `TClonesArray` or an STL collection (the
+/// branch counts the objects) and of a member branch of either.
+const CLONES: i32 = 3;
+const STL: i32 = 4;
+const CLONES_MEMBER: i32 = 31;
+const STL_MEMBER: i32 = 41;
+/// Added to a streamer type code for a fixed-size array of it (`Float_t FracPt[5]`).
+const ARRAY_OFFSET: i32 = 20;
+/// The streamer type of `TObject::fBits` (`kBits`): a `UInt_t`, followed by a 2-byte process id
+/// in objects that a `TRef` points to, so its values are not of one size.
+const BITS: i32 = 15;
+
+/// A branch's C++ type (as `hh4b inspect` shows it) and how to read it, or why it cannot be.
+pub(crate) fn describe(b: &BranchMeta, members: &MemberTypes) -> (String, Result<Layout, String>) {
+    let Some(e) = &b.element else {
+        return describe_leaf(b);
+    };
+    match e.kind {
+        CLONES | STL => (
+            format!("{} (object count)", collection_name(e.kind, &e.class_name)),
+            Ok(Layout {
+                element: Element::I32,
+                shape: Shape::Scalar,
+            }),
+        ),
+        CLONES_MEMBER | STL_MEMBER => describe_member(b, &e.class_name, e.streamer_type, members),
+        0 if b.branches.is_empty() && e.streamer_type == -1 => {
+            (e.class_name.clone(), Layout::from_cpp(&e.class_name))
+        }
+        0 if b.branches.is_empty() => match Element::of_streamer_type(e.streamer_type) {
+            Some(element) => (
+                element.cpp_name().to_string(),
+                Ok(Layout {
+                    element,
+                    shape: Shape::Scalar,
+                }),
+            ),
+            None => {
+                let t = member_type(b, &e.class_name, e.streamer_type, members);
+                let why = format!("a member of type '{t}' is not supported");
+                (t, Err(why))
+            }
+        },
+        _ => (
+            e.class_name.clone(),
+            Err(format!(
+                "an object of class '{}' split into sub-branches: read its members' branches instead",
+                e.class_name
+            )),
+        ),
+    }
+}
+
+fn collection_name(kind: i32, class: &str) -> String {
+    match kind {
+        CLONES => "TClonesArray".to_string(),
+        _ => class.to_string(),
+    }
+}
+
+/// A plain branch: its leaf's class and title (`x`, `x[n]`, `x[3]`).
+fn describe_leaf(b: &BranchMeta) -> (String, Result<Layout, String>) {
+    let [leaf] = b.leaves.as_slice() else {
+        let why = format!(
+            "a leaf list of {} leaves is not supported (one leaf per branch is)",
+            b.leaves.len()
+        );
+        return ("leaf list".to_string(), Err(why));
+    };
+    let Some(element) = Element::of_leaf(&leaf.class, leaf.unsigned) else {
+        let why = format!("leaves of class {} are not supported", leaf.class);
+        return (leaf.class.clone(), Err(why));
+    };
+    let dims: Vec<&str> = leaf
+        .title
+        .split('[')
+        .skip(1)
+        .map(|d| d.trim_end_matches(']'))
+        .collect();
+    let name = element.cpp_name();
+    match dims.as_slice() {
+        [] => (name.to_string(), Ok(Layout { element, shape: Shape::Scalar })),
+        [d] => match d.parse::<usize>() {
+            Ok(n) => (format!("{name}[{n}]"), Layout::from_cpp(&format!("{name}[{n}]"))),
+            Err(_) => (format!("{name}[]"), Ok(Layout { element, shape: Shape::Counted })),
+        },
+        _ => {
+            let t = format!("{name}[{}]", dims.join("]["));
+            let why = format!("type '{t}' (a multi-dimensional array) is not supported");
+            (t, Err(why))
+        }
+    }
+}
+
+/// A member of a split collection's objects: one value per object.
+fn describe_member(
+    b: &BranchMeta,
+    class: &str,
+    code: i32,
+    members: &MemberTypes,
+) -> (String, Result<Layout, String>) {
+    if let Some(element) = Element::of_streamer_type(code) {
+        let layout = Layout {
+            element,
+            shape: Shape::Counted,
+        };
+        return (format!("{}[]", element.cpp_name()), Ok(layout));
+    }
+    let t = member_type(b, class, code, members);
+    if code == BITS {
+        let why = "TObject's bits: referenced objects add a process id to theirs, so they are not read".to_string();
+        return (t, Err(why));
+    }
+    let why = match Element::of_streamer_type(code - ARRAY_OFFSET) {
+        Some(_) => format!(
+            "member type '{t}' is a fixed array in each object (a 2-D array per entry), which is not supported"
+        ),
+        None => format!("member type '{t}' is not supported (members that are numbers are)"),
+    };
+    (t, Err(why))
+}
+
+/// The C++ type of the member a branch holds, from the streamer info (`TRefArray`,
+/// `Float_t[5]`), or its type code where the file does not say.
+fn member_type(b: &BranchMeta, class: &str, code: i32, members: &MemberTypes) -> String {
+    let member = b.name.rsplit('.').next().unwrap_or(&b.name);
+    let member = member.split('[').next().unwrap_or(member);
+    match members.get(&(class.to_string(), member.to_string())) {
+        Some(m) if m.array_dims > 0 => {
+            let dims = b.name.find('[').map_or("[]", |i| &b.name[i..]);
+            format!("{}{dims}", m.type_name)
+        }
+        Some(m) => m.type_name.clone(),
+        None => format!("streamer type {code}"),
     }
 }
 

@@ -10,20 +10,25 @@
 //!
 //! Branches of numbers become scalar columns; arrays counted by another branch (`float[n]`,
 //! what uproot writes), fixed-size arrays and `std::vector` of numbers (what C++ ntuplers
-//! write) become `List` columns. Baskets compressed with zlib, LZMA, LZ4 or ZSTD are read;
-//! every error names the file and, where there is one, the branch.
+//! write) become `List` columns, and so do the number members of a split `TClonesArray` or
+//! STL collection (Delphes' `ParticleFlowCandidate.PT`, counted by `ParticleFlowCandidate_size`).
+//! Baskets compressed with zlib, LZMA, LZ4 or ZSTD are read; every error names the file and,
+//! where there is one, the branch.
 //!
-//! How: oxyroot reads the tree's metadata; this crate finds the baskets by walking the file's
-//! records and decodes them itself ([`tree`]), so that any thread can read any entry range
-//! and only the baskets it needs.
+//! How: this crate reads the tree's metadata from the `TTree` object (`meta`, through
+//! ROOT's object serialization in `streamed`), finds the baskets by walking the file's records
+//! and decodes them itself ([`tree`]), so that any thread can read any entry range and only
+//! the baskets it needs.
 
 mod basket;
 mod bytes;
 mod compression;
 pub mod error;
 pub mod layout;
+mod meta;
 mod read;
 mod records;
+mod streamed;
 pub mod tree;
 
 pub use error::{Result, RootError};

@@ -185,3 +185,117 @@ fn batches_end_at_cluster_boundaries_in_reach() {
     assert_eq!(tree.batch_end(&all, 0, 450), 400);
     assert_eq!(tree.batch_end(&all, 150, 1000), 500, "the end of the tree");
 }
+
+/// The Delphes example in `../shared` (a C++-ROOT-written file with split `TClonesArray`s).
+fn delphes() -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/data/delphes/events_delphes_higgs2p_example.root");
+    assert!(
+        path.exists(),
+        "{} is needed by these tests (../shared beside the workspace)",
+        path.display()
+    );
+    path
+}
+
+/// Each event's values of a column as f64 (a scalar column: one value per event).
+fn events_as_f64(column: &dyn Array) -> Vec<Vec<f64>> {
+    use arrow::compute::cast;
+    use arrow::datatypes::{DataType, Float64Type};
+    let as_f64 = |a: &dyn Array| {
+        cast(a, &DataType::Float64)
+            .unwrap()
+            .as_primitive::<Float64Type>()
+            .values()
+            .to_vec()
+    };
+    match column.as_list_opt::<i32>() {
+        Some(list) => (0..list.len())
+            .map(|i| as_f64(list.value(i).as_ref()))
+            .collect(),
+        None => as_f64(column).into_iter().map(|v| vec![v]).collect(),
+    }
+}
+
+#[test]
+fn delphes_collections_equal_uproots_values() {
+    let text = std::fs::read_to_string(data("delphes_reference.json")).unwrap();
+    let expected: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let tree = RootTree::open(delphes(), "Delphes").unwrap();
+    assert_eq!(tree.entries(), expected["entries"].as_u64().unwrap());
+    let branches = expected["branches"].as_object().unwrap();
+    let columns: Vec<usize> = branches
+        .keys()
+        .map(|name| tree.branch_index(name).unwrap_or_else(|| panic!("no {name}")))
+        .collect();
+    let batch = tree.read(&columns, 0, tree.entries() as usize).unwrap();
+    for (name, want) in branches {
+        let events = events_as_f64(batch.column_by_name(name).unwrap().as_ref());
+        let lengths: Vec<u64> = events.iter().map(|e| e.len() as u64).collect();
+        let want_lengths: Vec<u64> = want["lengths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(lengths, want_lengths, "{name}: values per event");
+        for (i, (event, sum)) in events.iter().zip(want["sums"].as_array().unwrap()).enumerate() {
+            // The same additions in the same order; the tolerance is serde_json's parsing of
+            // the expected sum (a few ulp), far below what one value decoded wrongly would add.
+            let mine = event.iter().fold(0.0, |a, v| a + v);
+            let scale = event.iter().map(|v| v.abs()).sum::<f64>();
+            let want = sum.as_f64().unwrap();
+            assert!(
+                (mine - want).abs() <= 4.0 * f64::EPSILON * scale,
+                "{name}: event {i}'s sum {mine}, uproot's {want}"
+            );
+        }
+        let first: Vec<f64> = want["first"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        for (mine, want) in events[0].iter().zip(&first) {
+            assert!(
+                (mine - want).abs() <= 2.0 * f64::EPSILON * want.abs(),
+                "{name}: first values {:?}, uproot's {first:?}",
+                &events[0][..first.len()]
+            );
+        }
+    }
+}
+
+#[test]
+fn delphes_members_have_types_and_unsupported_ones_say_why() {
+    let tree = RootTree::open(delphes(), "Delphes").unwrap();
+    let branch = |name: &str| &tree.branches()[tree.branch_index(name).unwrap()];
+    assert_eq!(branch("ParticleFlowCandidate.PT").type_name, "float[]");
+    assert_eq!(branch("Particle.PID").type_name, "int32_t[]");
+    assert_eq!(branch("Event.Number").type_name, "int64_t[]");
+    assert_eq!(branch("Vertex.SumPT2").type_name, "double[]");
+    assert_eq!(
+        branch("ParticleFlowCandidate").type_name,
+        "TClonesArray (object count)"
+    );
+    let unsupported = |name: &str| {
+        let b = branch(name);
+        (b.type_name.clone(), b.layout.clone().unwrap_err())
+    };
+    let (t, why) = unsupported("ParticleFlowCandidate.Particles");
+    assert_eq!(t, "TRefArray");
+    assert!(why.contains("'TRefArray' is not supported"), "{why}");
+    let (t, why) = unsupported("JetPUPPIAK8.SoftDroppedP4[5]");
+    assert_eq!(t, "TLorentzVector[5]");
+    assert!(why.contains("not supported"), "{why}");
+    let (_, why) = unsupported("Particle.fBits");
+    assert!(why.contains("process id"), "{why}");
+    let (t, why) = unsupported("JetPUPPIAK8.Tau[5]");
+    assert_eq!(t, "float[5]");
+    assert!(why.contains("2-D array"), "{why}");
+    let e = message(tree.schema(&[tree.branch_index("Vertex.Constituents").unwrap()]).unwrap_err());
+    assert!(
+        e.contains("branch 'Vertex.Constituents'") && e.contains("TRefArray"),
+        "{e}"
+    );
+}

@@ -1,6 +1,8 @@
 //! A TTree opened for reading: its branches, their layouts and where their baskets are.
 //!
-//! oxyroot reads the tree's metadata (branch names, C++ types, entry counts); the baskets
+//! The tree's metadata (branches, sub-branches, leaves, entry counts) is read from the `TTree`
+//! object itself (`crate::meta`), the type of a collection's member from the streamer info;
+//! the baskets
 //! are found by walking the file's records ([`crate::records`]): those of class `TBasket`
 //! titled with the tree's name and in the tree's directory, in file order, which is the order
 //! ROOT writes a branch's baskets in. Their entry counts must add up to the branch's, which
@@ -12,16 +14,17 @@
 
 use crate::basket::{self, BasketInfo};
 use crate::error::{Result, RootError};
-use crate::layout::Layout;
-use crate::records::{self, Record};
+use crate::compression::decompress;
+use crate::layout::{self, Layout};
+use crate::meta::{self, MemberTypes};
+use crate::records::{self, Record, read_at};
 use arrow::datatypes::{Field, Schema, SchemaRef};
-use hh4b_framework::panic_guard::quietly;
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// One top-level branch.
+/// One branch: top-level, or a sub-branch of a split object or collection (`Coll.Member`).
 #[derive(Debug, Clone)]
 pub struct BranchInfo {
     /// Its name.
@@ -44,43 +47,68 @@ pub struct RootTree {
     branches: Vec<BranchInfo>,
 }
 
-/// What oxyroot tells about a branch.
+/// One branch as the tree's metadata describes it.
 struct Described {
     name: String,
     type_name: String,
     entries: i64,
-    nested: bool,
+    layout: std::result::Result<Layout, String>,
 }
 
-/// The tree's branches as oxyroot reads them; a panic inside oxyroot becomes an error.
-fn describe(path: &Path, tree: &str) -> Result<(i64, Vec<Described>)> {
-    let read = || -> std::result::Result<(i64, Vec<Described>), String> {
-        let mut file = oxyroot::RootFile::open(path).map_err(|e| e.to_string())?;
-        let t = file.get_tree(tree).map_err(|e| e.to_string())?;
-        let branches = t
-            .branches()
-            .map(|b| Described {
-                name: b.name().to_string(),
-                type_name: b.item_type_name(),
-                entries: b.entries(),
-                nested: b.branches().next().is_some(),
-            })
-            .collect();
-        Ok((t.entries(), branches))
-    };
-    match quietly(read) {
-        Ok(Ok(described)) => Ok(described),
-        Ok(Err(e)) => Err(RootError::file(
-            path,
-            format!("cannot read tree '{tree}': {e}"),
-        )),
-        Err(_) => Err(RootError::file(
-            path,
-            format!(
-                "cannot read tree '{tree}': the ROOT metadata reader (oxyroot) failed on this file"
-            ),
-        )),
+/// The uncompressed object of a keyed record.
+fn payload(file: &File, path: &Path, r: &Record, what: &str) -> Result<Vec<u8>> {
+    let bytes = read_at(file, path, r.seek, r.nbytes as usize, what)?;
+    let keylen = r.keylen as usize;
+    let objlen = usize::try_from(r.objlen)
+        .map_err(|_| RootError::file(path, format!("{what}: object length {}", r.objlen)))?;
+    let data = bytes
+        .get(keylen..)
+        .ok_or_else(|| RootError::file(path, format!("{what} is shorter than its key")))?;
+    decompress(data, objlen).map_err(|e| RootError::file(path, format!("{what}: {e}")))
+}
+
+/// The tree's branches and sub-branches, in the tree's order (each before its sub-branches).
+fn describe(
+    file: &File,
+    path: &Path,
+    records: &[Record],
+    key: &Record,
+) -> Result<(i64, Vec<Described>)> {
+    let tree = &key.name;
+    let what = format!("tree '{tree}'");
+    let data = payload(file, path, key, &what)?;
+    let meta = meta::read_tree(&data, key.keylen as usize)
+        .map_err(|e| RootError::file(path, format!("cannot read {what}: {e}")))?;
+    let members = member_types(file, path, records)?;
+    let mut out = Vec::new();
+    flatten(&meta.branches, &members, &mut out);
+    Ok((meta.entries, out))
+}
+
+fn flatten(branches: &[meta::BranchMeta], members: &MemberTypes, out: &mut Vec<Described>) {
+    for b in branches {
+        let (type_name, layout) = layout::describe(b, members);
+        out.push(Described {
+            name: b.name.clone(),
+            type_name,
+            entries: b.entries,
+            layout,
+        });
+        flatten(&b.branches, members, out);
     }
+}
+
+/// The members of the file's classes, from its streamer info (files without one have none).
+fn member_types(file: &File, path: &Path, records: &[Record]) -> Result<MemberTypes> {
+    let Some(info) = records
+        .iter()
+        .find(|r| r.class == "TList" && r.name == "StreamerInfo")
+    else {
+        return Ok(MemberTypes::new());
+    };
+    let data = payload(file, path, info, "the streamer info")?;
+    meta::read_member_types(&data, info.keylen as usize)
+        .map_err(|e| RootError::file(path, format!("cannot read the streamer info: {e}")))
 }
 
 /// The key of the tree: the highest cycle of that name among the file's `TTree` records.
@@ -114,7 +142,7 @@ impl RootTree {
             File::open(path).map_err(|e| RootError::file(path, format!("cannot open: {e}")))?;
         let records = records::scan(&file, path)?;
         let key = tree_record(path, &records, tree)?;
-        let (entries, described) = describe(path, tree)?;
+        let (entries, described) = describe(&file, path, &records, key)?;
         let mut baskets: HashMap<&str, Vec<&Record>> = HashMap::new();
         for r in &records {
             if r.class == "TBasket" && r.title == tree && r.seek_dir == key.seek_dir {
@@ -125,19 +153,15 @@ impl RootTree {
             .map_err(|_| RootError::file(path, format!("tree '{tree}' has {entries} entries")))?;
         let mut branches = Vec::with_capacity(described.len());
         for d in described {
-            let layout = match d.nested {
-                true => Err(format!(
-                    "type '{}' is split into sub-branches, which are not supported",
-                    d.type_name
-                )),
-                false => Layout::from_cpp(&d.type_name),
-            };
             let found = baskets.remove(d.name.as_str()).unwrap_or_default();
-            let baskets = place_baskets(path, &d, entries, found)?;
+            let baskets = match d.layout {
+                Ok(_) => place_baskets(path, &d, entries, found)?,
+                Err(_) => Vec::new(),
+            };
             branches.push(BranchInfo {
                 name: d.name,
                 type_name: d.type_name,
-                layout,
+                layout: d.layout,
                 baskets,
             });
         }
@@ -165,7 +189,7 @@ impl RootTree {
         self.entries
     }
 
-    /// All top-level branches, readable or not, in the tree's order.
+    /// All branches and sub-branches, readable or not, in the tree's order.
     pub fn branches(&self) -> &[BranchInfo] {
         &self.branches
     }

@@ -1,0 +1,68 @@
+#!/usr/bin/env python3
+"""Expected values of the Delphes example file's branches, read by uproot (an independent reader).
+
+    .venv/bin/pip install uproot awkward
+    .venv/bin/python rootio/scripts/delphes_reference.py \
+        ../shared/data/delphes/events_delphes_higgs2p_example.root \
+        rootio/tests/data/delphes_reference.json
+
+For every branch listed below: the number of values of each event, the sum of each event's
+values in float64 taken in order (so a reader that decodes one value differently gives a
+different sum), and the first values of event 0 as they are. The Rust test
+(`rootio/src/tests.rs`) reads the file with `RootTree` and compares all three; the file itself
+is not committed (it is the project's shared input, `../shared/data/delphes/`).
+"""
+
+import json
+import sys
+
+import numpy as np
+import uproot
+
+COLLECTIONS = {
+    "ParticleFlowCandidate": [
+        "PT", "Eta", "Phi", "E", "Mass", "Charge", "PID", "D0", "DZ", "ErrorD0", "ErrorDZ",
+        "CtgTheta", "fUniqueID",
+    ],
+    "Particle": ["PID", "Status", "M1", "M2", "D1", "D2", "Px", "Py", "Pz", "E", "PT", "Eta",
+                 "Phi", "Mass", "Charge"],
+    "Vertex": ["Z", "SumPT2", "Index"],
+    "JetPUPPIAK8": ["PT", "Eta", "Phi", "Mass"],
+    "Event": ["Number", "Weight"],
+    "Weight": ["Weight"],
+}
+FIRST = 8
+
+
+def describe(values):
+    """Per-event lengths and float64 sums in order, and the first values of event 0."""
+    lengths, sums = [], []
+    for event in values:
+        event = np.asarray(event)
+        lengths.append(int(event.size))
+        total = 0.0
+        for v in event.astype(np.float64):
+            total += float(v)
+        sums.append(total)
+    first = np.asarray(values[0])[:FIRST]
+    return {"lengths": lengths, "sums": sums, "first": [v.item() for v in first],
+            "dtype": str(np.asarray(values[0]).dtype)}
+
+
+def main(path, out):
+    tree = uproot.open(path)["Delphes"]
+    expected = {"file": path.split("/")[-1], "entries": tree.num_entries, "branches": {}}
+    for collection, members in COLLECTIONS.items():
+        size = tree[f"{collection}_size"].array(library="np")
+        expected["branches"][f"{collection}_size"] = describe([[n] for n in size])
+        for member in members:
+            name = f"{collection}.{member}"
+            values = tree[name].array(library="ak")
+            expected["branches"][name] = describe([np.asarray(v) for v in values])
+    with open(out, "w") as f:
+        json.dump(expected, f, indent=1)
+        f.write("\n")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:3])
