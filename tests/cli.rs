@@ -358,3 +358,74 @@ fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
     assert!(passed["p4j"] > 10, "{passed:?}");
     assert_eq!(passed["p4j"], passed["ntupler_4j"], "{passed:?}");
 }
+
+// Raw Delphes output (../shared/data/delphes, written by C++ ROOT 6.18) and the paper's
+// ntuple with its ntupler's types (rootio/scripts/make_paper_ntuple_fixture.py).
+
+#[test]
+fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
+    let file = common::shared("data/delphes/events_delphes_higgs2p_example.root");
+    let o = hh4b(&["inspect", file.to_str().unwrap(), "--tree", "Delphes", "-n", "1"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("tree 'Delphes', 10 entries"), "{t}");
+    let row = |branch: &str| {
+        t.lines()
+            .find(|l| l.split_whitespace().next() == Some(branch))
+            .unwrap_or_else(|| panic!("no row for {branch}: {t}"))
+            .to_string()
+    };
+    let pt = row("ParticleFlowCandidate.PT");
+    assert!(pt.contains("float[]") && pt.contains("List<Float32>"), "{pt}");
+    assert!(row("Particle.PID").contains("List<Int32>"));
+    let refs = row("ParticleFlowCandidate.Particles");
+    assert!(refs.contains("TRefArray") && refs.contains("not read"), "{refs}");
+    assert!(row("JetPUPPIAK8.SoftDroppedP4[5]").contains("TLorentzVector[5]"));
+    assert!(t.contains("event 0:"), "{t}");
+}
+
+#[test]
+fn an_unsupported_delphes_member_fails_validation_naming_branch_and_type() {
+    let file = common::shared("data/delphes/events_delphes_higgs2p_example.root");
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("refs.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[process]\nname = \"refs\"\n\n\
+             [source]\ntype = \"RootSource\"\nfiles = [{file:?}]\ntree = \"Delphes\"\n\
+             columns = [\"Vertex.Z\", \"Vertex.Constituents\"]\n\n\
+             [modules.z]\ntype = \"ColumnSummary\"\ncolumns = [\"Vertex.Z\"]\n\n\
+             [endpaths]\nsummary = [\"z\"]\n"
+        ),
+    )
+    .unwrap();
+    let o = hh4b(&["validate", config.to_str().unwrap()]);
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("branch 'Vertex.Constituents'") && t.contains("'TRefArray' is not supported"),
+        "{t}"
+    );
+}
+
+/// The fixture `configs/ntuple_trigger.toml` and `configs/ntuple_part.toml` read (without
+/// casts) has the ntupler's types.
+#[test]
+fn the_ntupler_typed_fixture_has_the_ntuplers_types() {
+    let o = hh4b(&["inspect", "rootio/tests/data/ntuple_paper.root", "-n", "0"]);
+    let t = text(&o);
+    for (branch, cpp) in [
+        ("jet_nparticles", "vector<float>"),
+        ("pass_selection", "int32_t"),
+        ("process_index", "int32_t"),
+        ("gen_weight", "vector<float>"),
+    ] {
+        let line = t
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(branch))
+            .unwrap_or_else(|| panic!("no {branch}: {t}"));
+        assert!(line.contains(cpp), "{line}");
+    }
+    assert!(!t.lines().any(|l| l.starts_with("weight ")), "{t}");
+}

@@ -19,7 +19,7 @@ struct Ready {
 /// so relative to where the user stands) and `massfit_apply.toml` its default input, the
 /// correction `massfit.toml` wrote into out/massfit (named in the config file, so relative to
 /// it: `../out/massfit/correction.json`).
-const READY: [Ready; 11] = [
+const READY: [Ready; 13] = [
     Ready {
         config: "skim.toml",
         args: &["run", "configs/skim.toml", "-s", "source.events=300"],
@@ -54,6 +54,18 @@ const READY: [Ready; 11] = [
         config: "ntuple_trigger.toml",
         args: &["run", "configs/ntuple_trigger.toml"],
         writes: "out/ntuple_trigger/trig_report.json",
+        prints: "TrigReport",
+    },
+    Ready {
+        config: "ntuple_part.toml",
+        args: &["run", "configs/ntuple_part.toml"],
+        writes: "out/ntuple_part/part.parquet",
+        prints: "TrigReport",
+    },
+    Ready {
+        config: "delphes.toml",
+        args: &["run", "configs/delphes.toml"],
+        writes: "out/delphes/delphes.parquet",
         prints: "TrigReport",
     },
     Ready {

@@ -19,6 +19,7 @@ use hh4b_framework::Registry;
 /// Every module type of this crate, by the name configs use.
 pub fn registry() -> Registry {
     let mut r = Registry::new();
+    r.add_source::<io::DelphesSource>();
     r.add_source::<io::ParquetSource>();
     r.add_source::<io::RootSource>();
     r.add_source::<io::ToySource>();

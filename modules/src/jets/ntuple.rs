@@ -61,7 +61,8 @@ pub struct NtupleJetsParams {
     #[serde(default = "default_prefix")]
     pub prefix: String,
     /// Further products, each read from a column: n_constituents and hadron_flavour
-    /// (List<Int32>), prob_b, prob_c, prob_l, sd_mass, trimmed_mass (List<Float32>).
+    /// (List<Int32>; a float column of whole numbers, as the ntupler writes jet_nparticles,
+    /// is taken too), prob_b, prob_c, prob_l, sd_mass, trimmed_mass (List<Float32>).
     /// Default: the paper's AK4 branches (jet_nparticles, jet_hadronFlavor, jet_sophonAK4_probB/C/L).
     #[serde(default = "default_products")]
     pub products: BTreeMap<String, String>,
@@ -123,7 +124,42 @@ fn reordered<P: ArrowPrimitiveType>(
     name: &str,
     order: &[Vec<usize>],
 ) -> Result<ArrayRef, ModuleError> {
-    let column = events.jagged::<P>(name)?;
+    in_jet_order::<P>(events.jagged::<P>(name)?, name, order)
+}
+
+/// An integer column in the jet order. The paper's ntupler stores `jet_nparticles` as floats
+/// (shared/reference/NTUPLER.md §5): those are taken when every value is a whole number.
+fn reordered_int(
+    events: &EventBatch,
+    name: &str,
+    order: &[Vec<usize>],
+) -> Result<ArrayRef, ModuleError> {
+    if events.jagged::<Int32Type>(name).is_ok() {
+        return reordered::<Int32Type>(events, name, order);
+    }
+    let floats = events.jagged::<Float32Type>(name)?;
+    let mut ints = JaggedBuilder::<Int32Type>::default();
+    for row in 0..floats.len() {
+        for &v in floats.event(row) {
+            if v.fract() != 0.0 || !(v.abs() < 2.0e9) {
+                return Err(ModuleError::event(
+                    row,
+                    format!("'{name}' holds {v}, not a whole number of this integer product"),
+                ));
+            }
+            ints.push(v as i32);
+        }
+        ints.end_event();
+    }
+    let ints = ints.finish();
+    in_jet_order::<Int32Type>(Jagged::new::<Int32Type>(name, ints.as_ref())?, name, order)
+}
+
+fn in_jet_order<P: ArrowPrimitiveType>(
+    column: Jagged<'_, P::Native>,
+    name: &str,
+    order: &[Vec<usize>],
+) -> Result<ArrayRef, ModuleError> {
     let mut out = JaggedBuilder::<P>::default();
     for (row, jets) in order.iter().enumerate() {
         let values = column.event(row);
@@ -150,13 +186,9 @@ impl Producer for NtupleJets {
             .iter()
             .map(|c| ColumnSpec::exact(c, list_of(DataType::Float32)))
             .collect();
-        out.extend(self.extras.iter().map(|(_, column, int)| {
-            let item = if *int {
-                DataType::Int32
-            } else {
-                DataType::Float32
-            };
-            ColumnSpec::exact(column, list_of(item))
+        out.extend(self.extras.iter().map(|(_, column, int)| match int {
+            true => ColumnSpec::numeric_list(column),
+            false => ColumnSpec::exact(column, list_of(DataType::Float32)),
         }));
         out
     }
@@ -216,7 +248,7 @@ impl Producer for NtupleJets {
         ];
         for (_, column, int) in &self.extras {
             out.push(match int {
-                true => reordered::<Int32Type>(events, column, &order)?,
+                true => reordered_int(events, column, &order)?,
                 false => read(column)?,
             });
         }

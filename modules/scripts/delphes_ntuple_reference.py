@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""The paper's ntuple columns of the Delphes example, computed with uproot and numpy.
+
+    .venv/bin/pip install uproot awkward
+    .venv/bin/python modules/scripts/delphes_ntuple_reference.py \
+        ../shared/data/delphes/events_delphes_higgs2p_example.root \
+        modules/tests/fixtures/delphes/ntuple_reference.json
+
+An implementation independent of the Rust one (`modules/src/io/delphes_source/ntupler.rs`),
+written from `shared/reference/NTUPLER.md` (sections 2-4 and 8): candidate selection, the
+4-vectors from (PT, Eta, Phi, Mass), dz relative to the first vertex, deta/dphi/dr to the
+candidates' sum, the sums, the truth Higgs pair and the b hadrons. For each column: every
+event's values (float64, before the f32 store) for the scalar columns and the particle columns
+of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
+float precision.
+"""
+
+import json
+import sys
+
+import numpy as np
+import uproot
+
+HIGGS = (25, 35)
+
+
+def wrap(x):
+    return (x + np.pi) % (2 * np.pi) - np.pi
+
+
+def is_b_hadron(pid):
+    a = abs(int(pid))
+    return (a // 100) % 10 == 5 or (a // 1000) % 10 == 5
+
+
+def from_higgs(gen, start):
+    stack, pops = [[start]], 0
+    n = len(gen["PID"])
+    while stack:
+        chain = stack.pop()
+        pops += 1
+        if pops > 1000:
+            return 0
+        here = chain[-1]
+        if abs(gen["PID"][here]) in HIGGS:
+            if len(chain) >= 2 and abs(gen["PID"][chain[-2]]) == 5:
+                return 1
+            continue
+        m1, m2 = int(gen["M1"][here]), int(gen["M2"][here])
+        mothers = []
+        if 0 <= m1 < n:
+            mothers.append(m1)
+        if 0 <= m2 < n and m2 != m1:
+            mothers.append(m2)
+        for m in reversed(mothers):  # M1 is taken from the stack first
+            if m not in chain:
+                stack.append(chain + [m])
+    return 0
+
+
+def event_columns(pf, vz, gen):
+    pt, eta, phi, mass = (pf[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
+    keep = (np.abs(pf["Eta"]) <= 5) & (pf["PT"] > 0)
+    pt, eta, phi, mass = pt[keep], eta[keep], phi[keep], mass[keep]
+    px, py, pz = pt * np.cos(phi), pt * np.sin(phi), pt * np.sinh(eta)
+    e = np.sqrt((pt * np.cosh(eta)) ** 2 + mass ** 2)
+    s = np.array([px.sum(), py.sum(), pz.sum(), e.sum()])
+    s_pt = np.hypot(s[0], s[1])
+    s_eta = np.arcsinh(s[2] / s_pt)
+    s_phi = np.arctan2(s[1], s[0])
+    s_m2 = s[3] ** 2 - s[0] ** 2 - s[1] ** 2 - s[2] ** 2
+    p_eta = np.arcsinh(pz / np.hypot(px, py))
+    p_phi = np.arctan2(py, px)
+    deta, dphi = p_eta - s_eta, wrap(p_phi - s_phi)
+    dz = pf["DZ"][keep].astype(np.float64)
+    dzval = np.where(dz != 0, dz - float(vz[0]), dz) if len(vz) else dz
+    out = {
+        "part_px": px, "part_py": py, "part_pz": pz, "part_energy": e, "part_mass": mass,
+        "part_pt": pt, "part_eta": eta, "part_phi": phi,
+        "part_d0val": pf["D0"][keep], "part_d0err": pf["ErrorD0"][keep], "part_dzval": dzval,
+        "part_dzerr": pf["ErrorDZ"][keep], "part_deta": deta, "part_dphi": dphi,
+        "part_dr": np.hypot(deta, dphi), "part_charge": pf["Charge"][keep],
+        "part_pid": pf["PID"][keep],
+        "pfcand_sum_mass": np.sign(s_m2) * np.sqrt(abs(s_m2)), "pfcand_sum_HT": pt.sum(),
+        "pfcand_sum_pt": s_pt, "pfcand_sum_eta": s_eta, "pfcand_sum_phi": s_phi,
+        "pfcand_sum_energy": s[3],
+    }
+    higgs = [i for i in range(len(gen["PID"]))
+             if abs(gen["PID"][i]) in HIGGS and gen["Status"][i] == 22][:2]
+    for k, name in enumerate(("gen_higgs1", "gen_higgs2")):
+        for m, member in (("pt", "PT"), ("eta", "Eta"), ("phi", "Phi"), ("mass", "Mass")):
+            out[f"{name}_{m}"] = float(gen[member][higgs[k]]) if len(higgs) == 2 else 0.0
+    if len(higgs) == 2:
+        v = sum(np.array([gen[c][i] for c in ("Px", "Py", "Pz", "E")], dtype=np.float64)
+                for i in higgs)
+        out["gen_dihiggs_mass"] = float(np.sqrt(v[3] ** 2 - v[0] ** 2 - v[1] ** 2 - v[2] ** 2))
+        out["gen_dihiggs_HT"] = float(gen["PT"][higgs[0]]) + float(gen["PT"][higgs[1]])
+    else:
+        out["gen_dihiggs_mass"] = out["gen_dihiggs_HT"] = 0.0
+    bs = []
+    for i in range(len(gen["PID"])):
+        if not (is_b_hadron(gen["PID"][i]) and gen["PT"][i] > 0):
+            continue
+        d1, d2 = int(gen["D1"][i]), int(gen["D2"][i])
+        daughters = [d for d in range(d1, max(d1, d2) + 1) if 0 <= d < len(gen["PID"])]
+        if any(is_b_hadron(gen["PID"][d]) for d in daughters):
+            continue
+        bs.append(i)
+    for col, member in (("px", "Px"), ("py", "Py"), ("pz", "Pz"), ("energy", "E"),
+                        ("mass", "Mass"), ("pt", "PT"), ("eta", "Eta"), ("phi", "Phi"),
+                        ("charge", "Charge"), ("pid", "PID")):
+        out[f"gen_bhadron_{col}"] = np.array([gen[member][i] for i in bs])
+    out["gen_bhadron_fromhh"] = np.array([from_higgs(gen, i) for i in bs])
+    return out
+
+
+def main(path, out_path):
+    tree = uproot.open(path)["Delphes"]
+    pf_members = ["PT", "Eta", "Phi", "Mass", "Charge", "PID", "D0", "DZ", "ErrorD0", "ErrorDZ"]
+    gen_members = ["PID", "Status", "M1", "M2", "D1", "D2", "Px", "Py", "Pz", "E", "PT", "Eta",
+                   "Phi", "Mass", "Charge"]
+    pf = {m: tree[f"ParticleFlowCandidate.{m}"].array(library="np") for m in pf_members}
+    gen = {m: tree[f"Particle.{m}"].array(library="np") for m in gen_members}
+    vz = tree["Vertex.Z"].array(library="np")
+    events = []
+    for i in range(tree.num_entries):
+        events.append(event_columns({m: pf[m][i] for m in pf}, vz[i],
+                                    {m: gen[m][i] for m in gen}))
+    columns = {}
+    for name in events[0]:
+        values = [np.atleast_1d(np.asarray(e[name], dtype=np.float64)) for e in events]
+        scalar = np.ndim(events[0][name]) == 0
+        columns[name] = {
+            "scalar": bool(scalar),
+            "lengths": [int(v.size) for v in values],
+            "sums": [float(v.sum()) for v in values],
+            "events": [[float(x) for x in v] for v in (values if scalar else values[:2])],
+        }
+    with open(out_path, "w") as f:
+        json.dump({"file": path.split("/")[-1], "entries": tree.num_entries,
+                   "columns": columns}, f, indent=1)
+        f.write("\n")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:3])

@@ -1,0 +1,113 @@
+//! `DelphesSource`: events from Delphes output files, turned into the paper's ntuple columns.
+//!
+//! Reads the `Delphes` tree's split collections (`ParticleFlowCandidate`, `Particle`, `Vertex`,
+//! `Event`, `Weight`) with [`RootSource`] and converts every batch, on the worker that decodes
+//! it, into the columns the paper's ntupler writes (`ntupler`): the PUPPI candidates as
+//! `part_*`, their sums, the truth Higgs bosons and b hadrons. Everything downstream (jet
+//! clustering, SophonAK4, the triggers, ParT, the fits) then runs on Delphes input as it does on
+//! the toy or on ntuples.
+//!
+//! Not computed (they need `TRefArray` members, which are not read): the ntupler's
+//! `part_label` / `part_fjlabel` (which Delphes jet holds each candidate) and its stored
+//! Delphes jets; the jets are re-clustered from the candidates instead.
+
+mod ntupler;
+
+use super::inputs::OnBadFile;
+use super::root_source::{RootSource, RootSourceParams};
+use hh4b_framework::arrow::datatypes::SchemaRef;
+use hh4b_framework::report::SkippedFile;
+use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+fn default_tree() -> String {
+    "Delphes".into()
+}
+
+/// Parameters of [`DelphesSource`].
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DelphesSourceParams {
+    /// Delphes output files or glob patterns, read in the order given.
+    #[schemars(extend("x-path" = true))]
+    pub files: Vec<String>,
+    /// The tree Delphes writes.
+    #[serde(default = "default_tree")]
+    pub tree: String,
+    /// The sample's name, in the `process` column (e.g. "hh4b", "qcd").
+    pub process: String,
+    /// The sample's `process_index` as the paper's ntupler numbers processes (0 QCD, 4 tt̄,
+    /// 12 ZZ, 100 HH; `shared/reference/NTUPLER.md` §8).
+    pub process_index: i32,
+    /// A file that cannot be opened or decoded: "fail" (the default) or "skip".
+    #[serde(default)]
+    pub on_bad_file: OnBadFile,
+}
+
+/// Reads Delphes files as the paper's ntuple columns.
+pub struct DelphesSource {
+    inner: RootSource,
+    process: Arc<str>,
+    process_index: i32,
+}
+
+impl Configurable for DelphesSource {
+    const TYPE: &'static str = "DelphesSource";
+    const SUMMARY: &'static str = "Reads Delphes output (PUPPI candidates, generator record) as the paper's ntuple columns";
+    type Params = DelphesSourceParams;
+
+    fn build(p: DelphesSourceParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
+        let root = RootSourceParams {
+            files: p.files,
+            tree: p.tree,
+            columns: Some(ntupler::BRANCHES.iter().map(|b| b.to_string()).collect()),
+            on_bad_file: p.on_bad_file,
+        };
+        Ok(DelphesSource {
+            inner: RootSource::build(root, ctx)?,
+            process: p.process.into(),
+            process_index: p.process_index,
+        })
+    }
+}
+
+impl Source for DelphesSource {
+    fn schema(&self) -> SchemaRef {
+        ntupler::schema()
+    }
+
+    fn total_events(&self) -> Option<u64> {
+        self.inner.total_events()
+    }
+
+    fn skipped_files(&self) -> Vec<SkippedFile> {
+        self.inner.skipped_files()
+    }
+
+    fn parts(&self) -> Option<Vec<u64>> {
+        self.inner.parts()
+    }
+
+    fn keep_parts(&mut self, parts: std::ops::Range<usize>) -> Result<(), ModuleError> {
+        self.inner.keep_parts(parts)
+    }
+
+    fn origin(&self) -> String {
+        self.inner.origin()
+    }
+
+    fn next_batch(&mut self, max_rows: usize) -> Result<Option<PendingBatch>, ModuleError> {
+        let Some(pending) = self.inner.next_batch(max_rows)? else {
+            return Ok(None);
+        };
+        let (process, index) = (self.process.clone(), self.process_index);
+        Ok(Some(pending.map(move |batch| {
+            ntupler::convert(batch, &process, index)
+        })))
+    }
+}
+
+#[cfg(test)]
+mod tests;

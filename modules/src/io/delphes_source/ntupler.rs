@@ -1,0 +1,534 @@
+//! One batch of Delphes branches into the paper's ntuple columns, as the paper's ntupler
+//! computes them (`shared/reference/NTUPLER.md`, sections 2–4 and 8):
+//!
+//! - particles: `ParticleFlowCandidate` in branch order with |η| ≤ 5 and pT > 0 (PUPPI's
+//!   zeroed candidates dropped); the 4-vector from (PT, Eta, Phi, Mass), so `part_energy` is
+//!   √((pT cosh η)² + m²) and not the member `E`; `part_dzval` = DZ − Vertex[0].Z for DZ ≠ 0;
+//!   impact parameters in mm as Delphes gives them; Δη, Δφ, ΔR to the candidates' sum;
+//! - `pfcand_sum_*`: that sum's mass, pT, η, φ, energy, and ΣpT (`pfcand_sum_HT`);
+//! - `gen_higgs1/2_*`: the first two `Particle`s in index order with |PID| 25 or 35 and
+//!   status 22 (zeros unless both exist), `gen_dihiggs_mass` and `gen_dihiggs_HT`;
+//! - `gen_bhadron_*`: b hadrons (hundreds or thousands digit 5) with no b-hadron daughter,
+//!   and `gen_bhadron_fromhh`: whether a chain of mothers reaches a Higgs boson through a b
+//!   quark directly below it;
+//! - `event` (Event.Number), `weight` (the first Weight.Weight), `gen_weight` (all of them),
+//!   and the sample's `process` and `process_index`.
+//!
+//! Computed in f64 from the float members, stored as f32, as the ntupler's TLorentzVectors do.
+
+use crate::btag::features::wrap_phi;
+use hh4b_framework::ModuleError;
+use hh4b_framework::arrow::array::{
+    ArrayRef, Float32Array, Int32Array, Int64Array, RecordBatch, StringArray,
+};
+use hh4b_framework::arrow::datatypes::{
+    DataType, Field, Float32Type, Int32Type, Int64Type, Schema, SchemaRef,
+};
+use hh4b_framework::batch::EventBatch;
+use hh4b_framework::column::list_of;
+use hh4b_framework::jagged::{Jagged, JaggedBuilder};
+use std::sync::{Arc, OnceLock};
+
+/// The Delphes branches read, and the names they get inside the conversion.
+pub(crate) const BRANCHES: [&str; 28] = [
+    "Event.Number",
+    "Weight.Weight",
+    "ParticleFlowCandidate.PT",
+    "ParticleFlowCandidate.Eta",
+    "ParticleFlowCandidate.Phi",
+    "ParticleFlowCandidate.Mass",
+    "ParticleFlowCandidate.Charge",
+    "ParticleFlowCandidate.PID",
+    "ParticleFlowCandidate.D0",
+    "ParticleFlowCandidate.DZ",
+    "ParticleFlowCandidate.ErrorD0",
+    "ParticleFlowCandidate.ErrorDZ",
+    "Vertex.Z",
+    "Particle.PID",
+    "Particle.Status",
+    "Particle.M1",
+    "Particle.M2",
+    "Particle.D1",
+    "Particle.D2",
+    "Particle.Charge",
+    "Particle.Px",
+    "Particle.Py",
+    "Particle.Pz",
+    "Particle.E",
+    "Particle.PT",
+    "Particle.Eta",
+    "Particle.Phi",
+    "Particle.Mass",
+];
+
+/// Scalar Float32 columns, in order after `event`, `process`, `process_index`, `weight`.
+const EVENT_F32: [&str; 16] = [
+    "pfcand_sum_mass",
+    "pfcand_sum_HT",
+    "pfcand_sum_pt",
+    "pfcand_sum_eta",
+    "pfcand_sum_phi",
+    "pfcand_sum_energy",
+    "gen_higgs1_pt",
+    "gen_higgs1_eta",
+    "gen_higgs1_phi",
+    "gen_higgs1_mass",
+    "gen_higgs2_pt",
+    "gen_higgs2_eta",
+    "gen_higgs2_phi",
+    "gen_higgs2_mass",
+    "gen_dihiggs_mass",
+    "gen_dihiggs_HT",
+];
+
+/// Per-particle columns.
+const PART_F32: [&str; 15] = [
+    "part_px",
+    "part_py",
+    "part_pz",
+    "part_energy",
+    "part_mass",
+    "part_pt",
+    "part_eta",
+    "part_phi",
+    "part_d0val",
+    "part_d0err",
+    "part_dzval",
+    "part_dzerr",
+    "part_deta",
+    "part_dphi",
+    "part_dr",
+];
+const PART_I32: [&str; 2] = ["part_charge", "part_pid"];
+
+/// Per-b-hadron columns.
+const BHADRON_F32: [&str; 8] = [
+    "gen_bhadron_px",
+    "gen_bhadron_py",
+    "gen_bhadron_pz",
+    "gen_bhadron_energy",
+    "gen_bhadron_mass",
+    "gen_bhadron_pt",
+    "gen_bhadron_eta",
+    "gen_bhadron_phi",
+];
+const BHADRON_I32: [&str; 3] = ["gen_bhadron_fromhh", "gen_bhadron_charge", "gen_bhadron_pid"];
+
+/// Candidates the ntupler keeps: |η| ≤ 5 (NTUPLER.md §2).
+const ABS_ETA_MAX: f32 = 5.0;
+/// |PID| of the Higgs bosons (SM and a second one) and the status of the hard process's.
+const HIGGS_PIDS: [i32; 2] = [25, 35];
+const HARD_STATUS: i32 = 22;
+/// The ntupler's cap on the mother search of one b hadron (NTUPLER.md §8).
+const MAX_POPS: usize = 1000;
+
+/// The columns every batch has.
+pub(crate) fn schema() -> SchemaRef {
+    static SCHEMA: OnceLock<SchemaRef> = OnceLock::new();
+    SCHEMA
+        .get_or_init(|| {
+            let scalar = |n: &str, t: DataType| Field::new(n, t, false);
+            let list = |n: &str, t: DataType| Field::new(n, list_of(t), false);
+            let mut fields = vec![
+                scalar("event", DataType::Int64),
+                scalar("process", DataType::Utf8),
+                scalar("process_index", DataType::Int32),
+                scalar("weight", DataType::Float32),
+            ];
+            fields.extend(EVENT_F32.iter().map(|n| scalar(n, DataType::Float32)));
+            fields.extend(PART_F32.iter().map(|n| list(n, DataType::Float32)));
+            fields.extend(PART_I32.iter().map(|n| list(n, DataType::Int32)));
+            fields.extend(BHADRON_F32.iter().map(|n| list(n, DataType::Float32)));
+            fields.extend(BHADRON_I32.iter().map(|n| list(n, DataType::Int32)));
+            fields.push(list("gen_weight", DataType::Float32));
+            Arc::new(Schema::new(fields))
+        })
+        .clone()
+}
+
+/// The Delphes collections of one batch, viewed without copying.
+struct Inputs<'a> {
+    number: Jagged<'a, i64>,
+    weight: Jagged<'a, f32>,
+    pf_f32: [Jagged<'a, f32>; 8],
+    pf_i32: [Jagged<'a, i32>; 2],
+    vertex_z: Jagged<'a, f32>,
+    gen_i32: [Jagged<'a, i32>; 7],
+    gen_f32: [Jagged<'a, f32>; 8],
+}
+
+impl<'a> Inputs<'a> {
+    fn new(b: &'a EventBatch) -> Result<Self, ModuleError> {
+        let f = |n: &str| b.jagged::<Float32Type>(n);
+        let i = |n: &str| b.jagged::<Int32Type>(n);
+        let pf = |m: &str| format!("ParticleFlowCandidate.{m}");
+        let record = |m: &str| format!("Particle.{m}");
+        let pf_f32 = ["PT", "Eta", "Phi", "Mass", "D0", "DZ", "ErrorD0", "ErrorDZ"];
+        let gen_i32 = ["PID", "Status", "M1", "M2", "D1", "D2", "Charge"];
+        let gen_f32 = ["Px", "Py", "Pz", "E", "PT", "Eta", "Phi", "Mass"];
+        Ok(Inputs {
+            number: b.jagged::<Int64Type>("Event.Number")?,
+            weight: f("Weight.Weight")?,
+            pf_f32: try_map(pf_f32, |m| f(&pf(m)))?,
+            pf_i32: try_map(["Charge", "PID"], |m| i(&pf(m)))?,
+            vertex_z: f("Vertex.Z")?,
+            gen_i32: try_map(gen_i32, |m| i(&record(m)))?,
+            gen_f32: try_map(gen_f32, |m| f(&record(m)))?,
+        })
+    }
+
+    /// Checks that every member of a collection has the same length in event `row`.
+    fn check_lengths(&self, row: usize) -> Result<(), ModuleError> {
+        let pf = self.pf_f32.iter().map(|c| c.count(row));
+        let pf: Vec<usize> = pf.chain(self.pf_i32.iter().map(|c| c.count(row))).collect();
+        let particles = self.gen_f32.iter().map(|c| c.count(row));
+        let particles: Vec<usize> = particles
+            .chain(self.gen_i32.iter().map(|c| c.count(row)))
+            .collect();
+        for (counts, collection) in [(pf, "ParticleFlowCandidate"), (particles, "Particle")] {
+            if counts.windows(2).any(|w| w[0] != w[1]) {
+                return Err(ModuleError::event(
+                    row,
+                    format!("the {collection} members differ in length (a corrupt file?)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn try_map<const N: usize, T>(
+    names: [&str; N],
+    f: impl Fn(&str) -> Result<T, hh4b_framework::error::ColumnError>,
+) -> Result<[T; N], ModuleError> {
+    let mut out = Vec::with_capacity(N);
+    for n in names {
+        out.push(f(n)?);
+    }
+    out.try_into()
+        .map_err(|_| ModuleError::batch("internal: column count"))
+}
+
+/// A 4-vector (px, py, pz, E) in f64.
+#[derive(Clone, Copy, Default)]
+struct P4 {
+    px: f64,
+    py: f64,
+    pz: f64,
+    e: f64,
+}
+
+impl P4 {
+    /// As `TLorentzVector::SetPtEtaPhiM`.
+    fn from_pt_eta_phi_m(pt: f64, eta: f64, phi: f64, m: f64) -> P4 {
+        let (px, py, pz) = (pt * phi.cos(), pt * phi.sin(), pt * eta.sinh());
+        let e = ((pt * eta.cosh()).powi(2) + m * m).sqrt();
+        P4 { px, py, pz, e }
+    }
+
+    fn add(self, o: P4) -> P4 {
+        P4 {
+            px: self.px + o.px,
+            py: self.py + o.py,
+            pz: self.pz + o.pz,
+            e: self.e + o.e,
+        }
+    }
+
+    fn pt(self) -> f64 {
+        self.px.hypot(self.py)
+    }
+
+    /// As ROOT's `TLorentzVector::M`: −√(−m²) for a spacelike vector.
+    fn mass(self) -> f64 {
+        let m2 = self.e * self.e - self.px * self.px - self.py * self.py - self.pz * self.pz;
+        match m2 < 0.0 {
+            true => -(-m2).sqrt(),
+            false => m2.sqrt(),
+        }
+    }
+
+    /// As ROOT's `TVector3::Eta` (±1e10 along the beam).
+    fn eta(self) -> f64 {
+        let pt = self.pt();
+        match pt == 0.0 {
+            true if self.pz == 0.0 => 0.0,
+            true => 1e10_f64.copysign(self.pz),
+            false => (self.pz / pt).asinh(),
+        }
+    }
+
+    fn phi(self) -> f64 {
+        match self.px == 0.0 && self.py == 0.0 {
+            true => 0.0,
+            false => self.py.atan2(self.px),
+        }
+    }
+}
+
+/// The output columns being filled.
+struct Columns {
+    event_f32: Vec<Vec<f32>>,
+    part_f32: Vec<JaggedBuilder<Float32Type>>,
+    part_i32: Vec<JaggedBuilder<Int32Type>>,
+    bhadron_f32: Vec<JaggedBuilder<Float32Type>>,
+    bhadron_i32: Vec<JaggedBuilder<Int32Type>>,
+}
+
+impl Columns {
+    fn new(rows: usize) -> Self {
+        Columns {
+            event_f32: vec![Vec::with_capacity(rows); EVENT_F32.len()],
+            part_f32: builders(PART_F32.len(), rows),
+            part_i32: builders(PART_I32.len(), rows),
+            bhadron_f32: builders(BHADRON_F32.len(), rows),
+            bhadron_i32: builders(BHADRON_I32.len(), rows),
+        }
+    }
+}
+
+fn builders<P: hh4b_framework::arrow::datatypes::ArrowPrimitiveType>(
+    n: usize,
+    rows: usize,
+) -> Vec<JaggedBuilder<P>> {
+    (0..n).map(|_| JaggedBuilder::with_capacity(rows, 0)).collect()
+}
+
+/// Converts one batch of the Delphes branches ([`BRANCHES`]).
+pub(crate) fn convert(
+    batch: RecordBatch,
+    process: &str,
+    process_index: i32,
+) -> Result<RecordBatch, ModuleError> {
+    let rows = batch.num_rows();
+    let batch = EventBatch::from_record_batch(&batch);
+    let inputs = Inputs::new(&batch)?;
+    let mut out = Columns::new(rows);
+    let mut events = Vec::with_capacity(rows);
+    let mut weights = Vec::with_capacity(rows);
+    let mut gen_weight = JaggedBuilder::<Float32Type>::with_capacity(rows, rows);
+    for row in 0..rows {
+        inputs.check_lengths(row)?;
+        let number = inputs.number.event(row);
+        events.push(number.first().copied().unwrap_or(row as i64));
+        let w = inputs.weight.event(row);
+        weights.push(w.first().copied().unwrap_or(1.0));
+        gen_weight.push_event(w);
+        let sums = particles(&inputs, row, &mut out);
+        let higgs = higgs_pair(&inputs, row);
+        for (col, v) in out.event_f32.iter_mut().zip(sums.into_iter().chain(higgs)) {
+            col.push(v as f32);
+        }
+        b_hadrons(&inputs, row, &mut out);
+    }
+    let mut arrays: Vec<ArrayRef> = vec![
+        Arc::new(Int64Array::from(events)),
+        Arc::new(StringArray::from(vec![process; rows])),
+        Arc::new(Int32Array::from(vec![process_index; rows])),
+        Arc::new(Float32Array::from(weights)),
+    ];
+    arrays.extend(
+        out.event_f32
+            .into_iter()
+            .map(|v| Arc::new(Float32Array::from(v)) as ArrayRef),
+    );
+    arrays.extend(out.part_f32.into_iter().map(JaggedBuilder::finish));
+    arrays.extend(out.part_i32.into_iter().map(JaggedBuilder::finish));
+    arrays.extend(out.bhadron_f32.into_iter().map(JaggedBuilder::finish));
+    arrays.extend(out.bhadron_i32.into_iter().map(JaggedBuilder::finish));
+    arrays.push(gen_weight.finish());
+    Ok(RecordBatch::try_new(schema(), arrays)?)
+}
+
+/// The event's selected candidates into the particle columns; returns the `pfcand_sum_*`
+/// values in [`EVENT_F32`] order.
+fn particles(inputs: &Inputs, row: usize, out: &mut Columns) -> [f64; 6] {
+    let [pt, eta, phi, mass, d0, dz, d0err, dzerr] = inputs.pf_f32.map(|c| c.event(row));
+    let [charge, pid] = inputs.pf_i32.map(|c| c.event(row));
+    let pv_z = inputs.vertex_z.event(row).first().copied();
+    let keep: Vec<usize> = (0..pt.len())
+        .filter(|&i| eta[i].abs() <= ABS_ETA_MAX && pt[i] > 0.0)
+        .collect();
+    let p4: Vec<P4> = keep
+        .iter()
+        .map(|&i| P4::from_pt_eta_phi_m(pt[i].into(), eta[i].into(), phi[i].into(), mass[i].into()))
+        .collect();
+    let sum = p4.iter().fold(P4::default(), |s, &p| s.add(p));
+    let (sum_eta, sum_phi) = (sum.eta(), sum.phi());
+    let ht: f64 = keep.iter().map(|&i| f64::from(pt[i])).sum();
+    for (&i, p) in keep.iter().zip(&p4) {
+        let dzval = match (pv_z, dz[i] != 0.0) {
+            (Some(z), true) => f64::from(dz[i]) - f64::from(z),
+            _ => f64::from(dz[i]),
+        };
+        let deta = p.eta() - sum_eta;
+        let dphi = wrap_phi(p.phi() - sum_phi);
+        let values = [
+            p.px,
+            p.py,
+            p.pz,
+            p.e,
+            mass[i].into(),
+            pt[i].into(),
+            eta[i].into(),
+            phi[i].into(),
+            d0[i].into(),
+            d0err[i].into(),
+            dzval,
+            dzerr[i].into(),
+            deta,
+            dphi,
+            deta.hypot(dphi),
+        ];
+        for (col, v) in out.part_f32.iter_mut().zip(values) {
+            col.push(v as f32);
+        }
+        out.part_i32[0].push(charge[i]);
+        out.part_i32[1].push(pid[i]);
+    }
+    out.part_f32.iter_mut().for_each(JaggedBuilder::end_event);
+    out.part_i32.iter_mut().for_each(JaggedBuilder::end_event);
+    [sum.mass(), ht, sum.pt(), sum_eta, sum_phi, sum.e]
+}
+
+/// The generator record of one event, by index.
+struct GenRecord<'a> {
+    pid: &'a [i32],
+    status: &'a [i32],
+    m1: &'a [i32],
+    m2: &'a [i32],
+    d1: &'a [i32],
+    d2: &'a [i32],
+    charge: &'a [i32],
+    f32: [&'a [f32]; 8],
+}
+
+impl<'a> GenRecord<'a> {
+    fn of(inputs: &'a Inputs, row: usize) -> Self {
+        let [pid, status, m1, m2, d1, d2, charge] = inputs.gen_i32.map(|c| c.event(row));
+        GenRecord {
+            pid,
+            status,
+            m1,
+            m2,
+            d1,
+            d2,
+            charge,
+            f32: inputs.gen_f32.map(|c| c.event(row)),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.pid.len()
+    }
+
+    /// (Px, Py, Pz, E, PT, Eta, Phi, Mass) of particle `i`.
+    fn value(&self, k: usize, i: usize) -> f64 {
+        self.f32[k][i].into()
+    }
+
+    fn p4(&self, i: usize) -> P4 {
+        let v = |k| self.value(k, i);
+        P4 {
+            px: v(0),
+            py: v(1),
+            pz: v(2),
+            e: v(3),
+        }
+    }
+
+    /// An index stored in the record, if it points at a particle.
+    fn index(&self, raw: i32) -> Option<usize> {
+        usize::try_from(raw).ok().filter(|&i| i < self.len())
+    }
+
+    /// The daughters `D1..=D2` (only `D1` when `D2` is before it).
+    fn daughters(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        let (d1, d2) = (self.d1[i], self.d2[i].max(self.d1[i]));
+        (d1..=d2).filter_map(|d| self.index(d))
+    }
+}
+
+/// A b hadron by its PDG id: the hundreds or thousands digit is 5 (mesons, baryons, onia).
+fn is_b_hadron(pid: i32) -> bool {
+    let a = pid.unsigned_abs();
+    (a / 100) % 10 == 5 || (a / 1000) % 10 == 5
+}
+
+/// `gen_higgs1/2` (pt, eta, phi, mass) and `gen_dihiggs_mass`, `gen_dihiggs_HT`, in
+/// [`EVENT_F32`] order; zeros unless two are found.
+fn higgs_pair(inputs: &Inputs, row: usize) -> [f64; 10] {
+    let record = GenRecord::of(inputs, row);
+    let mut found = (0..record.len())
+        .filter(|&i| HIGGS_PIDS.contains(&record.pid[i].abs()) && record.status[i] == HARD_STATUS);
+    let (Some(a), Some(b)) = (found.next(), found.next()) else {
+        return [0.0; 10];
+    };
+    let v = |k, i| record.value(k, i);
+    [
+        v(4, a),
+        v(5, a),
+        v(6, a),
+        v(7, a),
+        v(4, b),
+        v(5, b),
+        v(6, b),
+        v(7, b),
+        record.p4(a).add(record.p4(b)).mass(),
+        v(4, a) + v(4, b),
+    ]
+}
+
+/// The event's b hadrons into the `gen_bhadron_*` columns.
+fn b_hadrons(inputs: &Inputs, row: usize, out: &mut Columns) {
+    let record = GenRecord::of(inputs, row);
+    for i in 0..record.len() {
+        let last = is_b_hadron(record.pid[i])
+            && record.value(4, i) > 0.0
+            && !record.daughters(i).any(|d| is_b_hadron(record.pid[d]));
+        if !last {
+            continue;
+        }
+        // BHADRON_F32's order (px, py, pz, energy, mass, pt, eta, phi) in the record's members
+        for (col, k) in out.bhadron_f32.iter_mut().zip([0, 1, 2, 3, 7, 4, 5, 6]) {
+            col.push(record.value(k, i) as f32);
+        }
+        out.bhadron_i32[0].push(i32::from(from_higgs(&record, i)));
+        out.bhadron_i32[1].push(record.charge[i]);
+        out.bhadron_i32[2].push(record.pid[i]);
+    }
+    out.bhadron_f32.iter_mut().for_each(JaggedBuilder::end_event);
+    out.bhadron_i32.iter_mut().for_each(JaggedBuilder::end_event);
+}
+
+/// Whether a chain of mothers from particle `start` reaches a Higgs boson whose particle just
+/// below it on the chain is a b quark. Depth first, mother M1 before M2 (M2 only when it is
+/// another particle), no particle twice on one chain, a chain ends at its first Higgs, and at
+/// most [`MAX_POPS`] chains are taken from the stack (NTUPLER.md §8).
+fn from_higgs(record: &GenRecord, start: usize) -> bool {
+    let mut stack = vec![vec![start]];
+    let mut pops = 0;
+    while let Some(chain) = stack.pop() {
+        pops += 1;
+        if pops > MAX_POPS {
+            return false;
+        }
+        let here = chain[chain.len() - 1];
+        if HIGGS_PIDS.contains(&record.pid[here].abs()) {
+            if chain.len() >= 2 && record.pid[chain[chain.len() - 2]].abs() == 5 {
+                return true;
+            }
+            continue;
+        }
+        let m1 = record.index(record.m1[here]);
+        let m2 = record.index(record.m2[here]).filter(|&m| Some(m) != m1);
+        for mother in [m2, m1].into_iter().flatten() {
+            if !chain.contains(&mother) {
+                let mut next = chain.clone();
+                next.push(mother);
+                stack.push(next);
+            }
+        }
+    }
+    false
+}

@@ -1,0 +1,131 @@
+use super::*;
+use crate::io::root_source::tests::{drain, fixture};
+use hh4b_framework::arrow::array::{Array, AsArray, RecordBatch};
+use hh4b_framework::arrow::compute::cast;
+use hh4b_framework::arrow::datatypes::{DataType, Float64Type};
+use hh4b_framework::harness::configure;
+use std::path::PathBuf;
+
+/// The Delphes example in `../shared` (CI has it).
+fn delphes() -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/data/delphes/events_delphes_higgs2p_example.root");
+    assert!(
+        path.exists(),
+        "{} is needed by these tests (../shared beside the workspace)",
+        path.display()
+    );
+    path
+}
+
+fn source(files: &str) -> Result<DelphesSource, Vec<String>> {
+    configure::<DelphesSource>(&format!(
+        "files = [{files}]\nprocess = 'higgs2p'\nprocess_index = 100"
+    ))
+}
+
+/// Each event's values of a column as f64.
+fn events(column: &dyn Array) -> Vec<Vec<f64>> {
+    let f64s = |a: &dyn Array| {
+        cast(a, &DataType::Float64)
+            .unwrap()
+            .as_primitive::<Float64Type>()
+            .values()
+            .to_vec()
+    };
+    match column.as_list_opt::<i32>() {
+        Some(l) => (0..l.len()).map(|i| f64s(l.value(i).as_ref())).collect(),
+        None => f64s(column).into_iter().map(|v| vec![v]).collect(),
+    }
+}
+
+/// Equal at float precision: what storing the f64 value as an f32 leaves (and 1e-6 near 0).
+fn close(mine: f64, want: f64) -> bool {
+    (mine - want).abs() <= 1.2e-7 * want.abs() + 1e-6
+}
+
+fn read_all() -> RecordBatch {
+    let mut s = source(&format!("{:?}", delphes())).unwrap();
+    assert_eq!(s.total_events(), Some(10));
+    drain(&mut s, 4)
+}
+
+#[test]
+fn the_ntuple_columns_equal_an_independent_computation() {
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/delphes/ntuple_reference.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let expected: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let batch = read_all();
+    let columns = expected["columns"].as_object().unwrap();
+    assert!(columns.len() > 40, "{} columns", columns.len());
+    for (name, want) in columns {
+        let got = events(batch.column_by_name(name).unwrap().as_ref());
+        let lengths: Vec<u64> = got.iter().map(|e| e.len() as u64).collect();
+        let want_lengths: Vec<u64> = want["lengths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(lengths, want_lengths, "{name}: values per event");
+        for (e, values) in want["events"].as_array().unwrap().iter().enumerate() {
+            for (k, v) in values.as_array().unwrap().iter().enumerate() {
+                let (mine, v) = (got[e][k], v.as_f64().unwrap());
+                assert!(close(mine, v), "{name}: event {e} value {k}: {mine}, expected {v}");
+            }
+        }
+        for (e, sum) in want["sums"].as_array().unwrap().iter().enumerate() {
+            let mine: f64 = got[e].iter().sum();
+            let scale: f64 = got[e].iter().map(|v| v.abs()).sum();
+            let sum = sum.as_f64().unwrap();
+            assert!(
+                (mine - sum).abs() <= 1.2e-7 * scale + 1e-5,
+                "{name}: event {e} sums to {mine}, expected {sum}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_truth_bosons_and_the_sample_are_found() {
+    let batch = read_all();
+    let value = |name: &str| events(batch.column_by_name(name).unwrap().as_ref());
+    for m in value("gen_higgs1_mass").iter().chain(&value("gen_higgs2_mass")) {
+        assert_eq!(m[0], 95.0, "this sample's bosons are generated at 95 GeV");
+    }
+    assert!(value("gen_dihiggs_mass").iter().all(|m| m[0] > 1000.0));
+    let from_hh: f64 = value("gen_bhadron_fromhh").iter().flatten().sum();
+    assert!(from_hh >= 4.0, "b hadrons from the bosons: {from_hh}");
+    assert_eq!(value("process_index")[0][0], 100.0);
+    assert_eq!(batch.column_by_name("process").unwrap().as_string::<i32>().value(9), "higgs2p");
+    let numbers: Vec<f64> = value("event").into_iter().flatten().collect();
+    assert_eq!(numbers.len(), 10);
+    assert!(numbers.windows(2).all(|w| w[0] < w[1]), "{numbers:?}");
+}
+
+#[test]
+fn a_missing_collection_or_a_truncated_file_names_file_and_branch() {
+    let ntuple = fixture("ntuple_uproot.root");
+    let e = source(&format!("'{ntuple}'")).err().unwrap().join("\n");
+    assert!(e.contains("no tree 'Delphes'"), "{e}");
+    let e = configure::<DelphesSource>(&format!(
+        "files = ['{ntuple}']\ntree = 'tree'\nprocess = 'x'\nprocess_index = 0"
+    ))
+    .err()
+    .unwrap()
+    .join("\n");
+    assert!(
+        e.contains("ntuple_uproot.root: tree 'tree' has no branch 'Event.Number'"),
+        "{e}"
+    );
+    let bytes = std::fs::read(delphes()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cut = dir.path().join("cut.root");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let e = source(&format!("{cut:?}")).err().unwrap().join("\n");
+    assert!(e.contains("cut.root") && e.contains("truncated"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}
