@@ -281,6 +281,19 @@ mod tests {
     }
 
     #[test]
+    fn a_float_count_of_whole_numbers_is_taken_and_a_fraction_refused() {
+        let m: NtupleJets =
+            configure("prefix = 'j_'\nproducts = { n_constituents = 'j_b' }").unwrap();
+        let out = produce(&m, "ak4", &jets(&[50.0, 100.0], &[12.0, 30.0])).unwrap();
+        let n = out.jagged::<Int32Type>("ak4.n_constituents").unwrap();
+        assert_eq!(n.event(0), [30, 12], "as the ntupler's vector<float>, in pT order");
+        let e = produce(&m, "ak4", &jets(&[50.0, 100.0], &[12.5, 30.0]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("'j_b' holds 12.5, not a whole number"), "{e}");
+    }
+
+    #[test]
     fn jets_come_out_by_decreasing_pt_with_their_scores() {
         let out = produce(
             &module(),
