@@ -428,4 +428,27 @@ fn the_ntupler_typed_fixture_has_the_ntuplers_types() {
         assert!(line.contains(cpp), "{line}");
     }
     assert!(!t.lines().any(|l| l.starts_with("weight ")), "{t}");
+
+    // The ParT chain on it, its 4j3b trigger on the ntuple's jets and scores as the ntupler's flag.
+    let dir = tempfile::tempdir().unwrap();
+    let o = hh4b(&[
+        "run",
+        "configs/ntuple_part.toml",
+        "--quiet",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let trig: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("trig_report.json")).unwrap())
+            .unwrap();
+    let passed: std::collections::HashMap<&str, u64> = trig["paths"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| Some((p["name"].as_str()?, p["passed"].as_u64()?)))
+        .collect();
+    assert!(passed["p4j3b"] > 5, "{passed:?}");
+    assert_eq!(passed["p4j3b"], passed["ntupler_4j3b"], "{passed:?}");
+    assert!(dir.path().join("part.parquet").is_file());
 }
