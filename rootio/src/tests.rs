@@ -299,3 +299,29 @@ fn delphes_members_have_types_and_unsupported_ones_say_why() {
         "{e}"
     );
 }
+
+/// The metadata reader on damaged `TTree` payloads (bytes changed, or cut): an error or a
+/// result, never a panic (what a fuzzer would try first, run here on every test).
+#[test]
+fn damaged_tree_metadata_is_an_error_not_a_panic() {
+    let path = delphes();
+    let file = std::fs::File::open(&path).unwrap();
+    let records = crate::records::scan(&file, &path).unwrap();
+    let key = records
+        .iter()
+        .find(|r| r.class == "TTree" && r.name == "Delphes")
+        .unwrap();
+    let payload = crate::tree::payload(&file, &path, key, "tree").unwrap();
+    let key_len = key.keylen as usize;
+    assert!(crate::meta::read_tree(&payload, key_len).is_ok());
+    let mut errors = 0;
+    for at in (0..payload.len()).step_by(193) {
+        for value in [0x00, 0xff, 0x40] {
+            let mut bytes = payload.clone();
+            bytes[at] = value;
+            errors += usize::from(crate::meta::read_tree(&bytes, key_len).is_err());
+        }
+        errors += usize::from(crate::meta::read_tree(&payload[..at], key_len).is_err());
+    }
+    assert!(errors > payload.len() / 193, "cut payloads are all errors: {errors}");
+}

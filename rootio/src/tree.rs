@@ -56,7 +56,7 @@ struct Described {
 }
 
 /// The uncompressed object of a keyed record.
-fn payload(file: &File, path: &Path, r: &Record, what: &str) -> Result<Vec<u8>> {
+pub(crate) fn payload(file: &File, path: &Path, r: &Record, what: &str) -> Result<Vec<u8>> {
     let bytes = read_at(file, path, r.seek, r.nbytes as usize, what)?;
     let keylen = r.keylen as usize;
     let objlen = usize::try_from(r.objlen)
