@@ -365,7 +365,14 @@ fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
 #[test]
 fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
     let file = common::shared("data/delphes/events_delphes_higgs2p_example.root");
-    let o = hh4b(&["inspect", file.to_str().unwrap(), "--tree", "Delphes", "-n", "1"]);
+    let o = hh4b(&[
+        "inspect",
+        file.to_str().unwrap(),
+        "--tree",
+        "Delphes",
+        "-n",
+        "1",
+    ]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("tree 'Delphes', 10 entries"), "{t}");
@@ -376,10 +383,16 @@ fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
             .to_string()
     };
     let pt = row("ParticleFlowCandidate.PT");
-    assert!(pt.contains("float[]") && pt.contains("List<Float32>"), "{pt}");
+    assert!(
+        pt.contains("float[]") && pt.contains("List<Float32>"),
+        "{pt}"
+    );
     assert!(row("Particle.PID").contains("List<Int32>"));
     let refs = row("ParticleFlowCandidate.Particles");
-    assert!(refs.contains("TRefArray") && refs.contains("not read"), "{refs}");
+    assert!(
+        refs.contains("TRefArray") && refs.contains("not read"),
+        "{refs}"
+    );
     assert!(row("JetPUPPIAK8.SoftDroppedP4[5]").contains("TLorentzVector[5]"));
     assert!(t.contains("event 0:"), "{t}");
 }

@@ -311,10 +311,25 @@ fn describe_leaf(b: &BranchMeta) -> (String, Result<Layout, String>) {
         .collect();
     let name = element.cpp_name();
     match dims.as_slice() {
-        [] => (name.to_string(), Ok(Layout { element, shape: Shape::Scalar })),
+        [] => (
+            name.to_string(),
+            Ok(Layout {
+                element,
+                shape: Shape::Scalar,
+            }),
+        ),
         [d] => match d.parse::<usize>() {
-            Ok(n) => (format!("{name}[{n}]"), Layout::from_cpp(&format!("{name}[{n}]"))),
-            Err(_) => (format!("{name}[]"), Ok(Layout { element, shape: Shape::Counted })),
+            Ok(n) => (
+                format!("{name}[{n}]"),
+                Layout::from_cpp(&format!("{name}[{n}]")),
+            ),
+            Err(_) => (
+                format!("{name}[]"),
+                Ok(Layout {
+                    element,
+                    shape: Shape::Counted,
+                }),
+            ),
         },
         _ => {
             let t = format!("{name}[{}]", dims.join("]["));
@@ -340,7 +355,9 @@ fn describe_member(
     }
     let t = member_type(b, class, code, members);
     if code == BITS {
-        let why = "TObject's bits: referenced objects add a process id to theirs, so they are not read".to_string();
+        let why =
+            "TObject's bits: referenced objects add a process id to theirs, so they are not read"
+                .to_string();
         return (t, Err(why));
     }
     let why = match Element::of_streamer_type(code - ARRAY_OFFSET) {

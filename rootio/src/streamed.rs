@@ -99,7 +99,9 @@ impl<'a> ObjectReader<'a> {
         let part = self.part(class)?;
         match part.end {
             Some(_) => self.end(&part, class),
-            None => Err(format!("{class} has no byte count, so it cannot be skipped")),
+            None => Err(format!(
+                "{class} has no byte count, so it cannot be skipped"
+            )),
         }
     }
 
@@ -235,10 +237,7 @@ mod tests {
                 .unwrap();
             names.push(got);
         }
-        assert_eq!(
-            names,
-            [Some("a".to_string()), Some("bb".to_string()), None]
-        );
+        assert_eq!(names, [Some("a".to_string()), Some("bb".to_string()), None]);
         assert!(r.cursor().u8().is_err(), "all bytes read");
     }
 

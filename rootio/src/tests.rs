@@ -226,7 +226,10 @@ fn delphes_collections_equal_uproots_values() {
     let branches = expected["branches"].as_object().unwrap();
     let columns: Vec<usize> = branches
         .keys()
-        .map(|name| tree.branch_index(name).unwrap_or_else(|| panic!("no {name}")))
+        .map(|name| {
+            tree.branch_index(name)
+                .unwrap_or_else(|| panic!("no {name}"))
+        })
         .collect();
     let batch = tree.read(&columns, 0, tree.entries() as usize).unwrap();
     for (name, want) in branches {
@@ -239,7 +242,11 @@ fn delphes_collections_equal_uproots_values() {
             .map(|v| v.as_u64().unwrap())
             .collect();
         assert_eq!(lengths, want_lengths, "{name}: values per event");
-        for (i, (event, sum)) in events.iter().zip(want["sums"].as_array().unwrap()).enumerate() {
+        for (i, (event, sum)) in events
+            .iter()
+            .zip(want["sums"].as_array().unwrap())
+            .enumerate()
+        {
             // The same additions in the same order; the tolerance is serde_json's parsing of
             // the expected sum (a few ulp), far below what one value decoded wrongly would add.
             let mine = event.iter().fold(0.0, |a, v| a + v);
@@ -293,7 +300,10 @@ fn delphes_members_have_types_and_unsupported_ones_say_why() {
     let (t, why) = unsupported("JetPUPPIAK8.Tau[5]");
     assert_eq!(t, "float[5]");
     assert!(why.contains("2-D array"), "{why}");
-    let e = message(tree.schema(&[tree.branch_index("Vertex.Constituents").unwrap()]).unwrap_err());
+    let e = message(
+        tree.schema(&[tree.branch_index("Vertex.Constituents").unwrap()])
+            .unwrap_err(),
+    );
     assert!(
         e.contains("branch 'Vertex.Constituents'") && e.contains("TRefArray"),
         "{e}"
@@ -323,5 +333,8 @@ fn damaged_tree_metadata_is_an_error_not_a_panic() {
         }
         errors += usize::from(crate::meta::read_tree(&payload[..at], key_len).is_err());
     }
-    assert!(errors > payload.len() / 193, "cut payloads are all errors: {errors}");
+    assert!(
+        errors > payload.len() / 193,
+        "cut payloads are all errors: {errors}"
+    );
 }

@@ -13,8 +13,8 @@
 //! can read any entry range of it ([`RootTree::read`]).
 
 use crate::basket::{self, BasketInfo};
-use crate::error::{Result, RootError};
 use crate::compression::decompress;
+use crate::error::{Result, RootError};
 use crate::layout::{self, Layout};
 use crate::meta::{self, MemberTypes};
 use crate::records::{self, Record, read_at};

@@ -55,7 +55,8 @@ pub struct DelphesSource {
 
 impl Configurable for DelphesSource {
     const TYPE: &'static str = "DelphesSource";
-    const SUMMARY: &'static str = "Reads Delphes output (PUPPI candidates, generator record) as the paper's ntuple columns";
+    const SUMMARY: &'static str =
+        "Reads Delphes output (PUPPI candidates, generator record) as the paper's ntuple columns";
     type Params = DelphesSourceParams;
 
     fn build(p: DelphesSourceParams, ctx: &BuildContext) -> Result<Self, ModuleError> {

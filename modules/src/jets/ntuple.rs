@@ -286,7 +286,11 @@ mod tests {
             configure("prefix = 'j_'\nproducts = { n_constituents = 'j_b' }").unwrap();
         let out = produce(&m, "ak4", &jets(&[50.0, 100.0], &[12.0, 30.0])).unwrap();
         let n = out.jagged::<Int32Type>("ak4.n_constituents").unwrap();
-        assert_eq!(n.event(0), [30, 12], "as the ntupler's vector<float>, in pT order");
+        assert_eq!(
+            n.event(0),
+            [30, 12],
+            "as the ntupler's vector<float>, in pT order"
+        );
         let e = produce(&m, "ak4", &jets(&[50.0, 100.0], &[12.5, 30.0]))
             .unwrap_err()
             .to_string();

@@ -112,7 +112,11 @@ const BHADRON_F32: [&str; 8] = [
     "gen_bhadron_eta",
     "gen_bhadron_phi",
 ];
-const BHADRON_I32: [&str; 3] = ["gen_bhadron_fromhh", "gen_bhadron_charge", "gen_bhadron_pid"];
+const BHADRON_I32: [&str; 3] = [
+    "gen_bhadron_fromhh",
+    "gen_bhadron_charge",
+    "gen_bhadron_pid",
+];
 
 /// Candidates the ntupler keeps: |η| ≤ 5 (NTUPLER.md §2).
 const ABS_ETA_MAX: f32 = 5.0;
@@ -291,7 +295,9 @@ fn builders<P: hh4b_framework::arrow::datatypes::ArrowPrimitiveType>(
     n: usize,
     rows: usize,
 ) -> Vec<JaggedBuilder<P>> {
-    (0..n).map(|_| JaggedBuilder::with_capacity(rows, 0)).collect()
+    (0..n)
+        .map(|_| JaggedBuilder::with_capacity(rows, 0))
+        .collect()
 }
 
 /// Converts one batch of the Delphes branches ([`BRANCHES`]).
@@ -497,8 +503,12 @@ fn b_hadrons(inputs: &Inputs, row: usize, out: &mut Columns) {
         out.bhadron_i32[1].push(record.charge[i]);
         out.bhadron_i32[2].push(record.pid[i]);
     }
-    out.bhadron_f32.iter_mut().for_each(JaggedBuilder::end_event);
-    out.bhadron_i32.iter_mut().for_each(JaggedBuilder::end_event);
+    out.bhadron_f32
+        .iter_mut()
+        .for_each(JaggedBuilder::end_event);
+    out.bhadron_i32
+        .iter_mut()
+        .for_each(JaggedBuilder::end_event);
 }
 
 /// Whether a chain of mothers from particle `start` reaches a Higgs boson whose particle just

@@ -74,7 +74,10 @@ fn the_ntuple_columns_equal_an_independent_computation() {
         for (e, values) in want["events"].as_array().unwrap().iter().enumerate() {
             for (k, v) in values.as_array().unwrap().iter().enumerate() {
                 let (mine, v) = (got[e][k], v.as_f64().unwrap());
-                assert!(close(mine, v), "{name}: event {e} value {k}: {mine}, expected {v}");
+                assert!(
+                    close(mine, v),
+                    "{name}: event {e} value {k}: {mine}, expected {v}"
+                );
             }
         }
         for (e, sum) in want["sums"].as_array().unwrap().iter().enumerate() {
@@ -93,14 +96,24 @@ fn the_ntuple_columns_equal_an_independent_computation() {
 fn the_truth_bosons_and_the_sample_are_found() {
     let batch = read_all();
     let value = |name: &str| events(batch.column_by_name(name).unwrap().as_ref());
-    for m in value("gen_higgs1_mass").iter().chain(&value("gen_higgs2_mass")) {
+    for m in value("gen_higgs1_mass")
+        .iter()
+        .chain(&value("gen_higgs2_mass"))
+    {
         assert_eq!(m[0], 95.0, "this sample's bosons are generated at 95 GeV");
     }
     assert!(value("gen_dihiggs_mass").iter().all(|m| m[0] > 1000.0));
     let from_hh: f64 = value("gen_bhadron_fromhh").iter().flatten().sum();
     assert!(from_hh >= 4.0, "b hadrons from the bosons: {from_hh}");
     assert_eq!(value("process_index")[0][0], 100.0);
-    assert_eq!(batch.column_by_name("process").unwrap().as_string::<i32>().value(9), "higgs2p");
+    assert_eq!(
+        batch
+            .column_by_name("process")
+            .unwrap()
+            .as_string::<i32>()
+            .value(9),
+        "higgs2p"
+    );
     let numbers: Vec<f64> = value("event").into_iter().flatten().collect();
     assert_eq!(numbers.len(), 10);
     assert!(numbers.windows(2).all(|w| w[0] < w[1]), "{numbers:?}");
