@@ -334,6 +334,19 @@ fn sources_rename_and_cast_columns_checked_before_the_first_event() {
     );
 }
 
+/// The events read and each path's passed count, from the TrigReport a run wrote into `out`.
+fn paths_passed(out: &Path) -> (u64, std::collections::HashMap<String, u64>) {
+    let trig: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("trig_report.json")).unwrap()).unwrap();
+    let passed = trig["paths"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|p| Some((p["name"].as_str()?.to_string(), p["passed"].as_u64()?)))
+        .collect();
+    (trig["events_read"].as_u64().unwrap(), passed)
+}
+
 #[test]
 fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
     let dir = tempfile::tempdir().unwrap();
@@ -345,16 +358,8 @@ fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
         dir.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let trig: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("trig_report.json")).unwrap())
-            .unwrap();
-    assert_eq!(trig["events_read"], 300);
-    let passed: std::collections::HashMap<&str, u64> = trig["paths"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|p| Some((p["name"].as_str()?, p["passed"].as_u64()?)))
-        .collect();
+    let (events, passed) = paths_passed(dir.path());
+    assert_eq!(events, 300);
     assert!(passed["p4j"] > 10, "{passed:?}");
     assert_eq!(passed["p4j"], passed["ntupler_4j"], "{passed:?}");
 }
@@ -452,15 +457,7 @@ fn the_ntupler_typed_fixture_has_the_ntuplers_types() {
         dir.path().to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", text(&o));
-    let trig: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("trig_report.json")).unwrap())
-            .unwrap();
-    let passed: std::collections::HashMap<&str, u64> = trig["paths"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|p| Some((p["name"].as_str()?, p["passed"].as_u64()?)))
-        .collect();
+    let (_, passed) = paths_passed(dir.path());
     assert!(passed["p4j3b"] > 5, "{passed:?}");
     assert_eq!(passed["p4j3b"], passed["ntupler_4j3b"], "{passed:?}");
     assert!(dir.path().join("part.parquet").is_file());
