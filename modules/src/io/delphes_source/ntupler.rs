@@ -321,11 +321,12 @@ pub(crate) fn convert(
         weights.push(w.first().copied().unwrap_or(1.0));
         gen_weight.push_event(w);
         let sums = particles(&inputs, row, &mut out);
-        let higgs = higgs_pair(&inputs, row);
+        let record = GenRecord::of(&inputs, row);
+        let higgs = higgs_pair(&record);
         for (col, v) in out.event_f32.iter_mut().zip(sums.into_iter().chain(higgs)) {
             col.push(v as f32);
         }
-        b_hadrons(&inputs, row, &mut out);
+        b_hadrons(&record, &mut out);
     }
     let mut arrays: Vec<ArrayRef> = vec![
         Arc::new(Int64Array::from(events)),
@@ -463,8 +464,7 @@ fn is_b_hadron(pid: i32) -> bool {
 
 /// `gen_higgs1/2` (pt, eta, phi, mass) and `gen_dihiggs_mass`, `gen_dihiggs_HT`, in
 /// [`EVENT_F32`] order; zeros unless two are found.
-fn higgs_pair(inputs: &Inputs, row: usize) -> [f64; 10] {
-    let record = GenRecord::of(inputs, row);
+fn higgs_pair(record: &GenRecord) -> [f64; 10] {
     let mut found = (0..record.len())
         .filter(|&i| HIGGS_PIDS.contains(&record.pid[i].abs()) && record.status[i] == HARD_STATUS);
     let (Some(a), Some(b)) = (found.next(), found.next()) else {
@@ -486,8 +486,7 @@ fn higgs_pair(inputs: &Inputs, row: usize) -> [f64; 10] {
 }
 
 /// The event's b hadrons into the `gen_bhadron_*` columns.
-fn b_hadrons(inputs: &Inputs, row: usize, out: &mut Columns) {
-    let record = GenRecord::of(inputs, row);
+fn b_hadrons(record: &GenRecord, out: &mut Columns) {
     for i in 0..record.len() {
         let last = is_b_hadron(record.pid[i])
             && record.value(4, i) > 0.0
@@ -499,7 +498,7 @@ fn b_hadrons(inputs: &Inputs, row: usize, out: &mut Columns) {
         for (col, k) in out.bhadron_f32.iter_mut().zip([0, 1, 2, 3, 7, 4, 5, 6]) {
             col.push(record.value(k, i) as f32);
         }
-        out.bhadron_i32[0].push(i32::from(from_higgs(&record, i)));
+        out.bhadron_i32[0].push(i32::from(from_higgs(record, i)));
         out.bhadron_i32[1].push(record.charge[i]);
         out.bhadron_i32[2].push(record.pid[i]);
     }
