@@ -67,12 +67,18 @@ pub struct YieldsArgs {
     /// A file holding the query.
     #[arg(long)]
     sql_file: Option<PathBuf>,
-    /// A named query of an analysis config's [analysis.queries] (with --config).
+    /// A named query of an analysis config's [analysis.queries], or one of its ROC plots
+    /// (`roc`, `roc_<name>`: the plot is redrawn in the job's output directory and the
+    /// backgrounds at matched signal yields printed), with --config.
     #[arg(long, requires = "config", conflicts_with = "sql_file")]
     query: Option<String>,
     /// The analysis config holding --query (its samples and tables are registered too).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// The output directory of the job --config ran as (`{out}`): by default `out/<its
+    /// process name>`; a workflow's pass is under the workflow's, e.g. out/jetfree/correct.
+    #[arg(long, requires = "config")]
+    out: Option<PathBuf>,
     /// table, csv, markdown or json.
     #[arg(long, default_value = "table")]
     format: Format,
@@ -144,54 +150,100 @@ pub fn yields(args: YieldsArgs) -> Result<()> {
             std::fs::read_to_string(file)
                 .with_context(|| format!("cannot read {}", file.display()))?,
         ),
-        (_, _, Some(query)) => named_query(&mut catalog, args.config.as_deref(), query)?,
+        (_, _, Some(query)) => {
+            let Some(path) = args.config.as_deref() else {
+                bail!("--query needs --config");
+            };
+            let job = AnalysisOfConfig::register(&mut catalog, path, args.out.as_deref())?;
+            if let Some((_, step)) = job.analysis.rocs.iter().find(|(n, _)| n == query) {
+                let (summary, result, plot) =
+                    step.run(&catalog, &job.out_dir, job.luminosity_fb)?;
+                let text = format!("{summary}\n\n{}", render(&result, args.format)?);
+                emit(&text, args.output.as_deref())?;
+                // Beside the table, not in it: stdout may be read as CSV.
+                eprintln!("wrote {}", shown(&plot).display());
+                return Ok(());
+            }
+            let (name, sql) = job.query(query)?;
+            let result = catalog.sql(&name, &sql)?;
+            emit(&render(&result, args.format)?, args.output.as_deref())?;
+            if let Some(plot) = job.analysis.plots.iter().find(|p| p.query == *query) {
+                let path = plot.draw(&result, &job.out_dir)?;
+                eprintln!("wrote {}", shown(&path).display());
+            }
+            return Ok(());
+        }
         _ => bail!("give the query: --sql, --sql-file or --query with --config"),
     };
     let text = render(&catalog.sql(&name, &sql)?, args.format)?;
     emit(&text, args.output.as_deref())
 }
 
-/// Registers the analysis section's samples and tables (with `{out}` = the job's default output
-/// directory) and returns the named query.
-fn named_query(
-    catalog: &mut Catalog,
-    config: Option<&Path>,
-    query: &str,
-) -> Result<(String, String)> {
-    let Some(path) = config else {
-        bail!("--query needs --config");
-    };
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let doc: toml::Table =
-        toml::from_str(&text).with_context(|| format!("{} is not valid TOML", path.display()))?;
-    let Some(toml::Value::Table(section)) = doc.get("analysis") else {
-        bail!("{}: no [analysis] section", path.display());
-    };
-    let analysis = AnalysisQueries::from_table(section, &Anchors::of_file(path, []))
-        .map_err(|e| anyhow::anyhow!("{} [analysis]: {}", path.display(), e.join("; ")))?;
-    let name = doc
-        .get("process")
-        .and_then(|p| p.get("name"))
-        .and_then(|n| n.as_str())
-        .unwrap_or_default();
-    let out_dir = absolute(&Path::new("out").join(name));
-    let out = out_dir.display().to_string();
-    if let Some(samples) = &analysis.samples {
-        catalog.register_samples(&SampleSet::from_path(samples)?.in_job(&out_dir))?;
+/// An analysis config's `[analysis]` section, its samples and tables registered with `{out}`
+/// = the job's default output directory.
+struct AnalysisOfConfig {
+    file: PathBuf,
+    analysis: AnalysisQueries,
+    out_dir: PathBuf,
+    luminosity_fb: Option<f64>,
+}
+
+impl AnalysisOfConfig {
+    fn register(
+        catalog: &mut Catalog,
+        path: &Path,
+        out: Option<&Path>,
+    ) -> Result<AnalysisOfConfig> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let doc: toml::Table = toml::from_str(&text)
+            .with_context(|| format!("{} is not valid TOML", path.display()))?;
+        let Some(toml::Value::Table(section)) = doc.get("analysis") else {
+            bail!("{}: no [analysis] section", path.display());
+        };
+        let analysis = AnalysisQueries::from_table(section, &Anchors::of_file(path, []))
+            .map_err(|e| anyhow::anyhow!("{} [analysis]: {}", path.display(), e.join("; ")))?;
+        let name = doc
+            .get("process")
+            .and_then(|p| p.get("name"))
+            .and_then(|n| n.as_str())
+            .unwrap_or_default();
+        let out_dir = absolute(&out.map_or_else(|| Path::new("out").join(name), Path::to_path_buf));
+        let out = out_dir.display().to_string();
+        let mut luminosity_fb = None;
+        if let Some(samples) = &analysis.samples {
+            let set = SampleSet::from_path(samples)?.in_job(&out_dir);
+            luminosity_fb = Some(set.luminosity_fb);
+            catalog.register_samples(&set)?;
+        }
+        for (table, pattern) in &analysis.tables {
+            catalog.register_files(table, &[pattern.replace("{out}", &out)])?;
+        }
+        Ok(AnalysisOfConfig {
+            file: path.to_path_buf(),
+            analysis,
+            out_dir,
+            luminosity_fb,
+        })
     }
-    for (table, pattern) in &analysis.tables {
-        catalog.register_files(table, &[pattern.replace("{out}", &out)])?;
+
+    /// The named query: its name and SQL.
+    fn query(&self, query: &str) -> Result<(String, String)> {
+        let queries = &self.analysis.queries;
+        let Some((_, sql)) = queries.iter().find(|(n, _)| n == query) else {
+            let known: Vec<&str> = queries
+                .iter()
+                .map(|(n, _)| n.as_str())
+                .chain(self.analysis.rocs.iter().map(|(n, _)| n.as_str()))
+                .collect();
+            bail!(
+                "{}: no query '{query}' (known: {})",
+                self.file.display(),
+                known.join(", ")
+            );
+        };
+        Ok((query.to_string(), sql.clone()))
     }
-    let Some((_, sql)) = analysis.queries.iter().find(|(n, _)| n == query) else {
-        let known: Vec<&str> = analysis.queries.iter().map(|(n, _)| n.as_str()).collect();
-        bail!(
-            "{}: no query '{query}' (known: {})",
-            path.display(),
-            known.join(", ")
-        );
-    };
-    Ok((query.to_string(), sql.clone()))
 }
 
 /// Runs `hh4b wp-scan`.
@@ -241,8 +293,22 @@ pub fn wp_scan(args: WpScanArgs) -> Result<()> {
 pub fn roc(args: RocArgs) -> Result<()> {
     let (catalog, set) = args.inputs.catalog(false)?;
     let curves = roc_curves(&catalog, &args.strategies)?;
+    if curves.iter().all(|c| c.missing.is_some()) {
+        let why: Vec<String> = curves
+            .iter()
+            .map(|c| format!("{}: {}", c.name, c.missing.as_deref().unwrap_or("")))
+            .collect();
+        bail!("no strategy has a ROC curve ({})", why.join("; "));
+    }
     for c in &curves {
-        let loosest = &c.points[0];
+        let Some(loosest) = c.points.first() else {
+            println!(
+                "{}: no curve ({})",
+                c.name,
+                c.missing.as_deref().unwrap_or("")
+            );
+            continue;
+        };
         println!(
             "{}: {} points, loosest s = {:.4}, b = {:.4}",
             c.name,

@@ -83,8 +83,10 @@ impl Sums {
 
 /// The ROC at each of `thresholds` (any order; the output keeps it) from per-event `scores`,
 /// `weights` and `is_signal`, with bands at confidence `cl` (e.g. [`crate::ONE_SIGMA_CL`]).
+/// A `None` score is an event of the sample that passes no threshold (as an SQL NULL compares):
+/// it counts in its class's mean weight, which sizes the band where nothing passes.
 pub fn weighted_roc(
-    scores: &[f64],
+    scores: &[Option<f64>],
     weights: &[f64],
     is_signal: &[bool],
     thresholds: &[f64],
@@ -100,7 +102,9 @@ pub fn weighted_roc(
         }
     }
     for (&s, &w) in scores.iter().zip(weights) {
-        finite("score", s)?;
+        if let Some(s) = s {
+            finite("score", s)?;
+        }
         finite("weight", w)?;
     }
     for &t in thresholds {
@@ -111,8 +115,12 @@ pub fn weighted_roc(
         totals[usize::from(sig)].add(w);
     }
     // One sweep: events by decreasing score, thresholds by decreasing value.
-    let mut events: Vec<usize> = (0..scores.len()).collect();
-    events.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
+    let mut events: Vec<(usize, f64)> = scores
+        .iter()
+        .enumerate()
+        .filter_map(|(e, s)| s.map(|s| (e, s)))
+        .collect();
+    events.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut order: Vec<usize> = (0..thresholds.len()).collect();
     order.sort_by(|&a, &b| thresholds[b].total_cmp(&thresholds[a]));
 
@@ -121,8 +129,8 @@ pub fn weighted_roc(
     let mut out = vec![None; thresholds.len()];
     for t in order {
         let threshold = thresholds[t];
-        while let Some(&&e) = next.peek() {
-            if scores[e] < threshold {
+        while let Some(&&(e, score)) = next.peek() {
+            if score < threshold {
                 break;
             }
             passing[usize::from(is_signal[e])].add(weights[e]);
@@ -145,7 +153,7 @@ mod tests {
 
     #[test]
     fn counts_and_bands_by_hand() {
-        let scores = [0.9, 0.8, 0.7, 0.2, 0.95, 0.5];
+        let scores = [0.9, 0.8, 0.7, 0.2, 0.95, 0.5].map(Some);
         let weights = [1.0, 1.0, 2.0, 1.0, 0.5, 3.0];
         let is_signal = [true, true, true, true, false, false];
         let roc = weighted_roc(
@@ -177,17 +185,39 @@ mod tests {
     }
 
     #[test]
+    fn a_missing_score_passes_nothing_but_sizes_the_empty_band() {
+        // Two background events of weight 2 and 4, neither with a score: no threshold keeps
+        // them, and the band where nothing passes is the mean weight 3 × Garwood_high(0).
+        let scores = [Some(0.9), Some(0.1), None, None];
+        let roc = weighted_roc(
+            &scores,
+            &[1.0, 1.0, 2.0, 4.0],
+            &[true, true, false, false],
+            &[-1e9, 0.5],
+            ONE_SIGMA_CL,
+        )
+        .unwrap();
+        assert_eq!((roc[0].signal.value, roc[0].background.value), (2.0, 0.0));
+        assert_eq!(roc[1].signal.value, 1.0);
+        let (_, high) = garwood_interval(0.0, ONE_SIGMA_CL).unwrap();
+        assert!((roc[0].background.high - 3.0 * high).abs() < 1e-12);
+    }
+
+    #[test]
     fn unit_weights_give_plain_garwood_bands() {
-        let roc = weighted_roc(&[1.0; 5], &[1.0; 5], &[true; 5], &[0.5], ONE_SIGMA_CL).unwrap();
+        let roc =
+            weighted_roc(&[Some(1.0); 5], &[1.0; 5], &[true; 5], &[0.5], ONE_SIGMA_CL).unwrap();
         let (l, h) = garwood_interval(5.0, ONE_SIGMA_CL).unwrap();
         assert!((roc[0].signal.low - l).abs() < 1e-12 && (roc[0].signal.high - h).abs() < 1e-12);
     }
 
     #[test]
     fn bad_inputs_are_errors() {
-        assert!(weighted_roc(&[0.1], &[1.0, 2.0], &[true], &[0.0], ONE_SIGMA_CL).is_err());
-        assert!(weighted_roc(&[f64::NAN], &[1.0], &[true], &[0.0], ONE_SIGMA_CL).is_err());
-        assert!(weighted_roc(&[0.1], &[1.0], &[true], &[f64::NAN], ONE_SIGMA_CL).is_err());
-        assert!(weighted_roc(&[0.1], &[1.0], &[true], &[0.0], 1.5).is_err());
+        let s = [Some(0.1)];
+        assert!(weighted_roc(&s, &[1.0, 2.0], &[true], &[0.0], ONE_SIGMA_CL).is_err());
+        assert!(weighted_roc(&[Some(f64::NAN)], &[1.0], &[true], &[0.0], ONE_SIGMA_CL).is_err());
+        assert!(weighted_roc(&s, &[1.0], &[true], &[f64::NAN], ONE_SIGMA_CL).is_err());
+        assert!(weighted_roc(&s, &[1.0], &[true], &[0.0], 1.5).is_err());
+        assert!(weighted_roc(&[None], &[f64::NAN], &[true], &[0.0], ONE_SIGMA_CL).is_err());
     }
 }

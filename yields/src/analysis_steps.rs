@@ -13,6 +13,9 @@
 //! matched_signal = [0.25, 0.5, 0.75]   # fractions of the smallest loosest s (the default)
 //! [analysis.roc.strategies]      # NAME = a query giving score, weight, is_signal
 //! jetfree = "SELECT d AS score, weight, is_signal FROM events"
+//!
+//! [analysis.roc_boost]           # more ROC plots: any roc_<name>, results named so
+//! plot = "roc_boost.png"
 //! ```
 //!
 //! The scan's result is the yield of every process in the region at the optimum; the ROC's is
@@ -208,9 +211,9 @@ fn table(columns: Vec<(&str, ArrayRef)>) -> Result<QueryResult> {
 }
 
 impl RocStep {
-    /// Reads `[analysis.roc]`.
-    pub fn from_value(value: &toml::Value) -> std::result::Result<RocStep, String> {
-        let s: RocSpec = spec("roc", value)?;
+    /// Reads `[analysis.<key>]` (`roc` or `roc_<name>`).
+    pub fn from_value(key: &str, value: &toml::Value) -> std::result::Result<RocStep, String> {
+        let s: RocSpec = spec(key, value)?;
         let strategies = s
             .strategies
             .iter()
@@ -219,14 +222,16 @@ impl RocStep {
                     name: name.clone(),
                     sql: sql.clone(),
                 }),
-                _ => Err(format!("roc.strategies.{name} must be a query (a string)")),
+                _ => Err(format!(
+                    "{key}.strategies.{name} must be a query (a string)"
+                )),
             })
             .collect::<std::result::Result<Vec<_>, String>>()?;
         if strategies.is_empty() {
-            return Err("roc.strategies: no strategy".into());
+            return Err(format!("{key}.strategies: no strategy"));
         }
         if s.matched_signal.iter().any(|f| !(*f > 0.0 && *f <= 1.0)) {
-            return Err("roc.matched_signal: fractions in (0, 1]".into());
+            return Err(format!("{key}.matched_signal: fractions in (0, 1]"));
         }
         Ok(RocStep {
             strategies,
@@ -235,33 +240,41 @@ impl RocStep {
         })
     }
 
-    /// Computes and draws the curves; returns the backgrounds at matched signal yields and the
-    /// plot's path.
+    /// Computes and draws the curves; returns a summary line (naming the strategies without a
+    /// curve), the backgrounds at matched signal yields and the plot's path.
     pub fn run(
         &self,
         catalog: &Catalog,
         out_dir: &Path,
         luminosity_fb: Option<f64>,
-    ) -> Result<(QueryResult, PathBuf)> {
+    ) -> Result<(String, QueryResult, PathBuf)> {
         let curves = roc_curves(catalog, &self.strategies)?;
         let path = out_dir.join(&self.plot);
         plot_roc(&path, &curves, luminosity_fb)?;
-        Ok((matched(&curves, &self.matched_signal)?, path))
+        let mut summary = "background kept at equal signal yields".to_string();
+        for c in &curves {
+            if let Some(why) = &c.missing {
+                summary += &format!("; no curve for {}: {why}", c.name);
+            }
+        }
+        Ok((summary, matched(&curves, &self.matched_signal)?, path))
     }
 }
 
 /// The background each curve keeps at its tightest point that still has signal ≥ each target;
 /// targets are `fractions` of the smallest loosest signal yield, so every curve reaches them.
+/// A strategy without a curve has an empty (null) column.
 fn matched(curves: &[RocCurve], fractions: &[f64]) -> Result<QueryResult> {
     let reach = curves
         .iter()
-        .map(|c| c.points.first().map_or(0.0, |p| p.signal.value))
+        .filter_map(|c| c.points.first().map(|p| p.signal.value))
         .fold(f64::INFINITY, f64::min);
-    // Four significant digits: the targets are read by people, not fed back.
+    // Four significant digits, as people read them; rounded down, so that a target of the whole
+    // reach (or of one event's yield) is still reached.
     let round = |x: f64| match x > 0.0 {
         true => {
             let scale = 10f64.powi(3 - x.log10().floor() as i32);
-            (x * scale).round() / scale
+            (x * scale).floor() / scale
         }
         false => x,
     };
@@ -271,14 +284,14 @@ fn matched(curves: &[RocCurve], fractions: &[f64]) -> Result<QueryResult> {
         Arc::new(Float64Array::from(targets.clone())),
     )];
     for c in curves {
-        let background: Vec<f64> = targets
+        let background: Vec<Option<f64>> = targets
             .iter()
             .map(|&s| {
                 c.points
                     .iter()
                     .rev()
                     .find(|p| p.signal.value >= s)
-                    .map_or(f64::NAN, |p| p.background.value)
+                    .map(|p| p.background.value)
             })
             .collect();
         columns.push((
@@ -317,17 +330,22 @@ mod tests {
 
     #[test]
     fn roc_keeps_the_order_and_checks_fractions() {
-        let r = RocStep::from_value(&value(
-            "plot = 'roc.png'\n[strategies]\nz = 'SELECT 1'\na = 'SELECT 2'\n",
-        ))
+        let r = RocStep::from_value(
+            "roc",
+            &value("plot = 'roc.png'\n[strategies]\nz = 'SELECT 1'\na = 'SELECT 2'\n"),
+        )
         .unwrap();
         let names: Vec<&str> = r.strategies.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(names, ["z", "a"]);
         assert_eq!(r.matched_signal, [0.25, 0.5, 0.75]);
-        let e = RocStep::from_value(&value(
-            "plot = 'r.png'\nmatched_signal = [1.5]\n[strategies]\na = 'SELECT 1'\n",
-        ))
+        let e = RocStep::from_value(
+            "roc_boost",
+            &value("plot = 'r.png'\nmatched_signal = [1.5]\n[strategies]\na = 'SELECT 1'\n"),
+        )
         .unwrap_err();
-        assert!(e.contains("(0, 1]"), "{e}");
+        assert!(
+            e.contains("roc_boost.matched_signal") && e.contains("(0, 1]"),
+            "{e}"
+        );
     }
 }

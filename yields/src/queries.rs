@@ -13,18 +13,24 @@
 //! ```
 //!
 //! Each result is written to `{out}/queries/<name>.<ext>` in the chosen format and as CSV.
-//! A working-point scan and ROC curves may follow the queries ([`crate::analysis_steps`]).
+//! A query's result may be drawn (`[analysis.plots.<query>]`, [`crate::query_plot`]); a
+//! working-point scan and ROC curves may follow the queries ([`crate::analysis_steps`]):
+//! `[analysis.roc]` and any number of `[analysis.roc_<name>]`, each its own plot.
 
 use crate::analysis_steps::{RocStep, ScanStep};
 use crate::catalog::{Catalog, QueryResult};
 use crate::error::{Result, YieldsError};
 use crate::format::{Format, render};
+use crate::query_plot::QueryPlot;
 use crate::samples::SampleSet;
 use hh4b_framework::anchors::Anchors;
 use hh4b_framework::atomic_file::write_atomic;
+use hh4b_framework::error::did_you_mean;
 use std::path::{Path, PathBuf};
 
-const KEYS: [&str; 6] = ["samples", "format", "tables", "queries", "wp_scan", "roc"];
+const KEYS: [&str; 7] = [
+    "samples", "format", "tables", "queries", "plots", "wp_scan", "roc",
+];
 
 /// The `[analysis]` section: what to register and which queries to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,10 +43,12 @@ pub struct AnalysisQueries {
     pub tables: Vec<(String, String)>,
     /// Queries: name and SQL, in the order written.
     pub queries: Vec<(String, String)>,
+    /// Plots of query results, by query name.
+    pub plots: Vec<QueryPlot>,
     /// The working-point scan, run after the queries.
     pub wp_scan: Option<ScanStep>,
-    /// The ROC curves, run last.
-    pub roc: Option<RocStep>,
+    /// The ROC plots, run last: `roc` and the `roc_<name>` ones, in the order written.
+    pub rocs: Vec<(String, RocStep)>,
 }
 
 /// One query's result as text.
@@ -52,7 +60,7 @@ pub struct NamedResult {
     pub text: String,
     /// Where it was saved.
     pub file: PathBuf,
-    /// Its plot, for the scan and the ROC curves.
+    /// Its plot, if it has one.
     pub plot: Option<PathBuf>,
 }
 
@@ -65,8 +73,12 @@ impl AnalysisQueries {
     ) -> std::result::Result<AnalysisQueries, Vec<String>> {
         let mut errors = Vec::new();
         for key in table.keys() {
-            if !KEYS.contains(&key.as_str()) {
-                errors.push(format!("unknown key '{key}' (known: {})", KEYS.join(", ")));
+            if !KEYS.contains(&key.as_str()) && !key.starts_with("roc_") {
+                errors.push(format!(
+                    "unknown key '{key}' (known: {}, roc_<name>){}",
+                    KEYS.join(", "),
+                    did_you_mean(key, KEYS)
+                ));
             }
         }
         let samples = match table.get("samples") {
@@ -128,10 +140,19 @@ impl AnalysisQueries {
         let wp_scan = table
             .get("wp_scan")
             .and_then(|v| ScanStep::from_value(v).map_err(|e| errors.push(e)).ok());
-        let roc = table
-            .get("roc")
-            .and_then(|v| RocStep::from_value(v).map_err(|e| errors.push(e)).ok());
-        if queries.is_empty() && wp_scan.is_none() && roc.is_none() && errors.is_empty() {
+        let rocs: Vec<(String, RocStep)> = table
+            .iter()
+            .filter(|(key, _)| *key == "roc" || key.starts_with("roc_"))
+            .filter_map(|(key, v)| match RocStep::from_value(key, v) {
+                Ok(step) => Some((key.clone(), step)),
+                Err(e) => {
+                    errors.push(e);
+                    None
+                }
+            })
+            .collect();
+        let plots = query_plots(table.get("plots"), &queries, &mut errors);
+        if queries.is_empty() && wp_scan.is_none() && rocs.is_empty() && errors.is_empty() {
             errors.push("nothing to run: no [analysis.queries], wp_scan or roc".into());
         }
         for (name, _) in tables.iter().chain(&queries) {
@@ -145,8 +166,9 @@ impl AnalysisQueries {
                 format,
                 tables,
                 queries,
+                plots,
                 wp_scan,
-                roc,
+                rocs,
             })
         } else {
             Err(errors)
@@ -173,16 +195,19 @@ impl AnalysisQueries {
         let mut results = Vec::new();
         for (name, sql) in &self.queries {
             let result = catalog.sql(name, sql)?;
-            results.push(self.save_result(&dir, name, "", &result, None)?);
+            let plot = match self.plots.iter().find(|p| &p.query == name) {
+                Some(p) => Some(p.draw(&result, out_dir)?),
+                None => None,
+            };
+            results.push(self.save_result(&dir, name, "", &result, plot)?);
         }
         if let Some(step) = &self.wp_scan {
             let (summary, result, plot) = step.run(&catalog, out_dir)?;
             results.push(self.save_result(&dir, "wp_scan", &summary, &result, plot)?);
         }
-        if let Some(step) = &self.roc {
-            let (result, plot) = step.run(&catalog, out_dir, luminosity_fb)?;
-            let summary = "background kept at equal signal yields";
-            results.push(self.save_result(&dir, "roc", summary, &result, Some(plot))?);
+        for (name, step) in &self.rocs {
+            let (summary, result, plot) = step.run(&catalog, out_dir, luminosity_fb)?;
+            results.push(self.save_result(&dir, name, &summary, &result, Some(plot))?);
         }
         Ok(results)
     }
@@ -217,6 +242,38 @@ impl AnalysisQueries {
     }
 }
 
+/// `[analysis.plots]`: each key names a query of `queries`.
+fn query_plots(
+    value: Option<&toml::Value>,
+    queries: &[(String, String)],
+    errors: &mut Vec<String>,
+) -> Vec<QueryPlot> {
+    let table = match value {
+        None => return Vec::new(),
+        Some(toml::Value::Table(t)) => t,
+        Some(_) => {
+            errors.push("plots must be a table of [plots.<query>] tables".into());
+            return Vec::new();
+        }
+    };
+    let names: Vec<&str> = queries.iter().map(|(n, _)| n.as_str()).collect();
+    table
+        .iter()
+        .filter_map(|(query, v)| {
+            if !names.contains(&query.as_str()) {
+                errors.push(format!(
+                    "plots.{query}: no query '{query}' in [analysis.queries]{}",
+                    did_you_mean(query, names.iter().copied())
+                ));
+                return None;
+            }
+            QueryPlot::from_value(query, v)
+                .map_err(|e| errors.push(e))
+                .ok()
+        })
+        .collect()
+}
+
 fn save(path: &Path, text: &str) -> Result<()> {
     write_atomic(path, text.as_bytes())
         .map(|_| ())
@@ -244,6 +301,30 @@ mod tests {
         ] {
             assert!(errors.contains(needle), "{needle} missing from {errors}");
         }
+    }
+
+    #[test]
+    fn plots_name_their_queries_and_rocs_may_be_several() {
+        let t: toml::Table = toml::from_str(
+            "[queries]\nshapes = 'SELECT 1 AS x, 2 AS y'\n\
+             [plots.shapes]\nx = 'x'\ny = 'y'\n[plots.shapse]\nx = 'x'\ny = 'y'\n\
+             [roc_boost]\nplot = 'b.png'\n[roc_boost.strategies]\na = 'SELECT 1'\n\
+             [roc]\nplot = 'r.png'\n[roc.strategies]\na = 'SELECT 1'\n",
+        )
+        .unwrap();
+        let errors = AnalysisQueries::from_table(&t, &Anchors::working())
+            .unwrap_err()
+            .join("\n");
+        assert!(
+            errors.contains("plots.shapse: no query 'shapse'") && errors.contains("shapes"),
+            "{errors}"
+        );
+        let mut t = t;
+        t["plots"].as_table_mut().unwrap().remove("shapse");
+        let q = AnalysisQueries::from_table(&t, &Anchors::working()).unwrap();
+        assert_eq!(q.plots.len(), 1);
+        let rocs: Vec<&str> = q.rocs.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(rocs, ["roc_boost", "roc"]);
     }
 
     #[test]

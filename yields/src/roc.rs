@@ -2,6 +2,13 @@
 //! `weight` and `is_signal`; the curve is the signal yield against the background yield passing
 //! `score ≥ threshold`, with Garwood Poisson bands on the background, several strategies on
 //! one log-log PNG (the paper's Fig. "ROC comparison").
+//!
+//! A NULL score is an event of the strategy's sample that no threshold keeps (a strategy
+//! `SELECT CASE WHEN <window> THEN d END AS score ...` keeps the events outside its window in
+//! the sample). A strategy whose sample lacks signal or background events has no curve; it is
+//! named with the reason, so that one sparse strategy does not take down the others (and a
+//! job's validation plot of sparse samples is drawn empty, saying why, rather than failing
+//! the job; `hh4b roc` refuses a plot with no curve at all).
 
 use crate::catalog::Catalog;
 use crate::error::{Result, YieldsError};
@@ -44,18 +51,19 @@ impl std::str::FromStr for Strategy {
 pub struct RocCurve {
     /// The strategy's name.
     pub name: String,
-    /// Points from the loosest threshold to the tightest.
+    /// Points from the loosest threshold to the tightest; empty when `missing` says why.
     pub points: Vec<RocPoint>,
+    /// Why the strategy has no curve (its sample lacks signal or background events).
+    pub missing: Option<String>,
 }
 
 /// Thresholds for a curve: the default working-point scan plus the signal scores' quantiles,
 /// so that the curve is smooth wherever the signal is.
-fn thresholds_for(scores: &[f64], is_signal: &[bool]) -> Vec<f64> {
+fn thresholds_for(scores: &[Option<f64>], is_signal: &[bool]) -> Vec<f64> {
     let mut signal: Vec<f64> = scores
         .iter()
         .zip(is_signal)
-        .filter(|(_, s)| **s)
-        .map(|(x, _)| *x)
+        .filter_map(|(x, s)| x.filter(|_| *s))
         .collect();
     signal.sort_by(f64::total_cmp);
     let mut t = default_thresholds();
@@ -67,56 +75,61 @@ fn thresholds_for(scores: &[f64], is_signal: &[bool]) -> Vec<f64> {
     t
 }
 
-/// Runs each strategy's query and computes its curve.
+/// Runs each strategy's query and computes its curve (a strategy without one says why).
 pub fn roc_curves(catalog: &Catalog, strategies: &[Strategy]) -> Result<Vec<RocCurve>> {
-    strategies
-        .iter()
-        .map(|s| {
-            let result = catalog.sql(
-                &s.name,
-                &format!(
-                    "SELECT CAST(score AS DOUBLE) AS score, CAST(weight AS DOUBLE) AS weight, \
-                 CAST(is_signal AS BOOLEAN) AS is_signal FROM ({}) AS strategy",
-                    s.sql
-                ),
-            )?;
-            let (mut scores, mut weights, mut is_signal) = (Vec::new(), Vec::new(), Vec::new());
-            for batch in &result.batches {
-                let get = |n: &str| {
-                    batch.column_by_name(n).ok_or_else(|| {
-                        YieldsError::Result(format!("strategy '{}' gives no column {n}", s.name))
-                    })
-                };
-                let score = downcast::<Float64Array>(get("score")?, "score")?;
-                let weight = downcast::<Float64Array>(get("weight")?, "weight")?;
-                let signal = downcast::<BooleanArray>(get("is_signal")?, "is_signal")?;
-                for i in 0..batch.num_rows() {
-                    if score.is_null(i) || weight.is_null(i) || signal.is_null(i) {
-                        return Err(YieldsError::Result(format!(
-                            "strategy '{}': row {i} has a null score, weight or is_signal",
-                            s.name
-                        )));
-                    }
-                    scores.push(score.value(i));
-                    weights.push(weight.value(i));
-                    is_signal.push(signal.value(i));
-                }
-            }
-            if !is_signal.iter().any(|&x| x) || is_signal.iter().all(|&x| x) {
+    strategies.iter().map(|s| roc_curve(catalog, s)).collect()
+}
+
+/// One strategy's events (score, weight, is_signal) and its curve.
+fn roc_curve(catalog: &Catalog, s: &Strategy) -> Result<RocCurve> {
+    let result = catalog.sql(
+        &s.name,
+        &format!(
+            "SELECT CAST(score AS DOUBLE) AS score, CAST(weight AS DOUBLE) AS weight, \
+             CAST(is_signal AS BOOLEAN) AS is_signal FROM ({}) AS strategy",
+            s.sql
+        ),
+    )?;
+    let (mut scores, mut weights, mut is_signal) = (Vec::new(), Vec::new(), Vec::new());
+    for batch in &result.batches {
+        let get = |n: &str| {
+            batch.column_by_name(n).ok_or_else(|| {
+                YieldsError::Result(format!("strategy '{}' gives no column {n}", s.name))
+            })
+        };
+        let score = downcast::<Float64Array>(get("score")?, "score")?;
+        let weight = downcast::<Float64Array>(get("weight")?, "weight")?;
+        let signal = downcast::<BooleanArray>(get("is_signal")?, "is_signal")?;
+        for i in 0..batch.num_rows() {
+            if weight.is_null(i) || signal.is_null(i) {
                 return Err(YieldsError::Result(format!(
-                    "strategy '{}' needs both signal and background events",
+                    "strategy '{}': row {i} has a null weight or is_signal",
                     s.name
                 )));
             }
+            scores.push((!score.is_null(i)).then(|| score.value(i)));
+            weights.push(weight.value(i));
+            is_signal.push(signal.value(i));
+        }
+    }
+    let missing = match (is_signal.iter().any(|&x| x), is_signal.iter().any(|&x| !x)) {
+        (true, true) => None,
+        (false, _) => Some("no signal events"),
+        (true, false) => Some("no background events"),
+    };
+    let points = match missing {
+        Some(_) => Vec::new(),
+        None => {
             let thresholds = thresholds_for(&scores, &is_signal);
-            let points = weighted_roc(&scores, &weights, &is_signal, &thresholds, ONE_SIGMA_CL)
-                .map_err(|e| YieldsError::Result(format!("strategy '{}': {e}", s.name)))?;
-            Ok(RocCurve {
-                name: s.name.clone(),
-                points,
-            })
-        })
-        .collect()
+            weighted_roc(&scores, &weights, &is_signal, &thresholds, ONE_SIGMA_CL)
+                .map_err(|e| YieldsError::Result(format!("strategy '{}': {e}", s.name)))?
+        }
+    };
+    Ok(RocCurve {
+        name: s.name.clone(),
+        points,
+        missing: missing.map(String::from),
+    })
 }
 
 /// Draws the curves on one PNG: signal yield (x) against background yield (y), log axes, with
@@ -127,7 +140,10 @@ pub fn plot_roc(path: &Path, curves: &[RocCurve], luminosity_fb: Option<f64>) ->
         .map(|c| {
             let kept: Vec<&RocPoint> = c.points.iter().filter(|p| p.signal.value > 0.0).collect();
             Series {
-                name: c.name.clone(),
+                name: match &c.missing {
+                    Some(why) => format!("{} ({why})", c.name),
+                    None => c.name.clone(),
+                },
                 points: kept
                     .iter()
                     .map(|p| (p.signal.value, p.background.value))
@@ -175,7 +191,7 @@ mod tests {
     #[test]
     fn thresholds_follow_the_signal() {
         let scores = [0.1, 0.2, 0.3, 0.4];
-        let t = thresholds_for(&scores, &[true, true, false, true]);
+        let t = thresholds_for(&scores.map(Some), &[true, true, false, true]);
         assert!(t.contains(&0.4) && t.contains(&0.1));
         assert!(t.windows(2).all(|w| w[0] < w[1]));
     }
