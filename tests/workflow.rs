@@ -73,6 +73,9 @@ fn check_main_job_outputs(out: &Path, t: &str) {
         "correct/queries/roc.md",
         "correct/wp_scan.png",
         "correct/roc.png",
+        "correct/roc_boost.png",
+        "correct/boost_shapes.png",
+        "correct/d_vs_d_qcd.png",
         "correct/trig_report.json",
     ] {
         assert!(out.join(file).is_file(), "{file} missing: {t}");
@@ -92,6 +95,13 @@ fn check_main_job_outputs(out: &Path, t: &str) {
         "background_jetfree",
         "background_resolved",
         "background_boosted",
+        "background_maxbin",
+        "### d_vs_d_qcd\n\n| hh4b_efficiency | process |",
+        "### boost_shapes\n\n| process | pt_low |",
+        "### roc_boost\n\nbackground kept at equal signal yields",
+        "background_d_140_200",
+        "](correct/roc_boost.png)",
+        "](correct/boost_shapes.png)",
         "](correct/roc.png)",
         "](correct/wp_scan.png)",
     ] {

@@ -1,6 +1,7 @@
 //! Physics and I/O modules of hh4b, and the registry that names them for configs.
 
 pub mod baselines;
+pub mod boost_proxy;
 pub mod btag;
 pub mod column_summary;
 pub mod cut;
@@ -24,6 +25,7 @@ pub fn registry() -> Registry {
     r.add_source::<io::RootSource>();
     r.add_source::<io::ToySource>();
     r.add_producer::<multiplicity::Multiplicity>();
+    r.add_producer::<boost_proxy::BoostProxy>();
     r.add_producer::<jets::AntiKt>();
     r.add_producer::<jets::CambridgeAachen>();
     r.add_producer::<jets::Kt>();
