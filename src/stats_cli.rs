@@ -4,15 +4,24 @@
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
+use hh4b_framework::anchors::absolute;
 use hh4b_framework::report::Table;
 use hh4b_plot::{Axis, LineChart, Marker, Series, line_chart};
-use hh4b_stats::uncertainty::UncertaintyStudy;
+use hh4b_stats::uncertainty::{
+    DEFAULT_ZZ_START, FittedShape, QCD_PARAMETERS, UncertaintyStudy, ZZ_PARAMETERS, fit_qcd_shape,
+    fit_zz_shape,
+};
 use hh4b_stats::{
     CountingLikelihood, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel, YieldTable,
     asimov_significance_rel, scan_kl,
 };
+use hh4b_yields::{Catalog, SampleSet, mass_points};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// Where `hh4b run configs/jetfree.toml` writes the pass whose ntuples a study with
+/// `[ntuple]` reads (`{out}` of its samples file).
+const DEFAULT_STUDY_OUT: &str = "out/jetfree/correct";
 
 /// The statistics subcommands.
 #[derive(Subcommand)]
@@ -59,6 +68,9 @@ pub enum StatsCommand {
         /// `hh4b stats uncertainty` computes them) unless --sig-unc / --bkg-unc are given.
         #[arg(long, conflicts_with = "scheme")]
         study: Option<PathBuf>,
+        /// The job output directory a study with [ntuple] reads (`{out}` of its samples file).
+        #[arg(long, default_value = DEFAULT_STUDY_OUT)]
+        out: PathBuf,
     },
     /// The ZZ-based uncertainty study: toys of ZZ + QCD on the mass plane, one yield fit per
     /// toy; prints the relative spreads of the ZZ and QCD yields (docs/STATISTICS.md).
@@ -77,6 +89,9 @@ pub struct UncertaintyArgs {
     /// Seed of the toys (default: the file's).
     #[arg(long)]
     seed: Option<u64>,
+    /// The job output directory a study with [ntuple] reads (`{out}` of its samples file).
+    #[arg(long, default_value = DEFAULT_STUDY_OUT)]
+    out: PathBuf,
     /// Threads for the toys (0 = the cores this process may use); the result is the same for
     /// any number.
     #[arg(long, default_value_t = 0)]
@@ -107,11 +122,12 @@ pub fn execute(command: StatsCommand) -> Result<()> {
             points,
             plot,
             study,
+            out,
         } => {
             let table = YieldTable::from_path(&yields)?;
             let (sig_unc, bkg_unc) = match &study {
                 Some(path) => {
-                    let (s, b) = study_uncertainties(path)?;
+                    let (s, b) = study_uncertainties(path, &out)?;
                     (sig_unc.or(Some(s)), bkg_unc.or(Some(b)))
                 }
                 None => (sig_unc, bkg_unc),
@@ -181,8 +197,8 @@ pub fn execute(command: StatsCommand) -> Result<()> {
 
 /// The study of `path` run with its own toy settings, quietly: (signal, background) relative
 /// uncertainties for the κλ scan.
-fn study_uncertainties(path: &std::path::Path) -> Result<(f64, f64)> {
-    let study = UncertaintyStudy::from_path(path)?;
+fn study_uncertainties(path: &Path, out: &Path) -> Result<(f64, f64)> {
+    let study = ready_study(path, out)?;
     let prepared = study.prepare(&path.display().to_string())?;
     let r = prepared.run(study.toys.count, study.toys.seed, &|| {})?;
     println!(
@@ -198,7 +214,7 @@ fn study_uncertainties(path: &std::path::Path) -> Result<(f64, f64)> {
 /// `hh4b stats uncertainty`: the toys with a progress bar, then the spreads and pulls.
 fn uncertainty(args: &UncertaintyArgs) -> Result<()> {
     let origin = args.study.display().to_string();
-    let study = UncertaintyStudy::from_path(&args.study)?;
+    let study = ready_study(&args.study, &args.out)?;
     let prepared = study.prepare(&origin)?;
     let count = args.toys.unwrap_or(study.toys.count);
     let seed = args.seed.unwrap_or(study.toys.seed);
@@ -254,6 +270,69 @@ fn uncertainty(args: &UncertaintyArgs) -> Result<()> {
     println!("sig_unc = {:.4}", r.zz_in_window.relative());
     println!("bkg_unc = {:.4}", r.qcd_in_window.relative());
     Ok(())
+}
+
+/// The study of `path`, with its yields and shapes fitted to the ntuples of the job in `out`
+/// first if it has an `[ntuple]` section (the fitted parameters are printed).
+fn ready_study(path: &Path, out: &Path) -> Result<UncertaintyStudy> {
+    let study = UncertaintyStudy::from_path(path)?;
+    let Some(n) = &study.ntuple else {
+        return Ok(study);
+    };
+    let mut catalog = Catalog::new(0)?;
+    catalog.register_samples(&SampleSet::from_path(&n.samples)?.in_job(&absolute(out)))?;
+    let origin = path.display();
+    let zz_name = format!("{origin} [ntuple] zz ({})", n.zz);
+    let qcd_name = format!("{origin} [ntuple] qcd ({})", n.qcd);
+    let zz_points = mass_points(&catalog, &zz_name, &n.zz, &n.m1, &n.m2)?;
+    let qcd_points = mass_points(&catalog, &qcd_name, &n.qcd, &n.m1, &n.m2)?;
+    let start = study.zz_shape.unwrap_or(DEFAULT_ZZ_START);
+    let zz = fit_zz_shape(&zz_points, &study.region, &start, &zz_name)?;
+    let qcd = fit_qcd_shape(&qcd_points, &study.region, &qcd_name)?;
+    println!("# shapes fitted to the events of {}:", shown_dir(out));
+    let mut t = Table::new(&["shape", "parameter", "value", "error"]);
+    fitted_rows(&mut t, "ZZ", &zz, &ZZ_PARAMETERS);
+    fitted_rows(&mut t, "QCD", &qcd, &QCD_PARAMETERS);
+    print!("{}", t.render());
+    for (name, events, selected) in [
+        ("ZZ", zz.events, zz.yield_in_square),
+        ("QCD", qcd.events, qcd.yield_in_square),
+    ] {
+        println!("# {name}: {events} events in the fit region; Σw in the square {selected:.3}");
+    }
+    let fitted = study.with_fitted(&zz, &qcd);
+    let yields = fitted.yields.expect("with_fitted sets the yields");
+    let from = match study.yields {
+        Some(_) => "the study's [yields]",
+        None => "the selected events",
+    };
+    println!(
+        "# yields in the square from {from}: ZZ {:.3}, QCD {:.3}",
+        yields.zz, yields.qcd
+    );
+    Ok(fitted)
+}
+
+fn shown_dir(out: &Path) -> String {
+    hh4b_framework::anchors::shown(&absolute(out))
+        .display()
+        .to_string()
+}
+
+fn fitted_rows<S, const D: usize>(
+    t: &mut Table,
+    shape: &str,
+    fit: &FittedShape<S, D>,
+    names: &[&str; D],
+) {
+    for i in 0..D {
+        t.row(vec![
+            shape.into(),
+            names[i].into(),
+            format!("{:.5}", fit.parameters[i]),
+            format!("{:.5}", fit.errors[i]),
+        ]);
+    }
 }
 
 /// The κλ scan of one uncertainty scheme on the SM Asimov data set.

@@ -1,6 +1,7 @@
 //! Every config in `configs/`, run as the README lists it ready to run: from the root of a copy
 //! of the repository, with the default output directory (no `--out`), made small with `-s`
-//! only. The main job, `configs/jetfree.toml`, has its own tests (tests/workflow.rs).
+//! only. The main job, `configs/jetfree.toml`, has its own tests (tests/workflow.rs), as has
+//! the study run after it, `configs/uncertainty_ntuple.toml` (tests/uncertainty_study.rs).
 
 mod common;
 
@@ -129,7 +130,10 @@ fn every_ready_config_runs_from_the_repository_root_into_out() {
     let mut listed: Vec<String> = std::fs::read_dir(root.join("configs"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".toml") && n != "jetfree.toml")
+        .filter(|n| {
+            n.ends_with(".toml")
+                && !["jetfree.toml", "uncertainty_ntuple.toml"].contains(&n.as_str())
+        })
         .collect();
     listed.sort();
     let mut covered: Vec<String> = READY.iter().map(|r| r.config.to_string()).collect();

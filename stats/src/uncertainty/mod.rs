@@ -9,13 +9,20 @@
 //! shapes fixed and the two yields floating; the spreads of the fitted ZZ yield in an ellipse
 //! around (m_Z, m_Z) and of the QCD yield in the HH ellipse are the relative uncertainties
 //! (the paper: 18.8 % and 6.4 %). docs/STATISTICS.md lists every assumed shape parameter.
+//! The yields and shapes are given in the study file, or fitted to a job's events first
+//! ([`fit_zz_shape`], [`fit_qcd_shape`]).
 
 mod fit;
+mod shape_fit;
 mod shapes;
 mod study;
 
 pub use fit::{YieldFit, fit_yields};
+pub use shape_fit::{
+    FittedShape, MIN_EVENTS, MassPoint, QCD_PARAMETERS, ZZ_PARAMETERS, fit_qcd_shape, fit_zz_shape,
+};
 pub use shapes::{CELLS_PER_GEV, Ellipse, Integrals, Region, ZzShape, integrate};
 pub use study::{
-    PreparedStudy, Spread, StudyResult, ToySettings, UncertaintyStudy, Windows, Yields,
+    DEFAULT_ZZ_START, NtupleSelection, PreparedStudy, Spread, StudyResult, ToySettings,
+    UncertaintyStudy, Windows, Yields,
 };

@@ -2,15 +2,16 @@
 //! spreads of the fitted ZZ yield in the ZZ window and of the QCD yield in the HH window.
 
 use super::fit::{YieldFit, fit_yields};
+use super::shape_fit::FittedShape;
 use super::shapes::{Ellipse, Integrals, Region, ZzShape, integrate};
 use crate::error::{Result, StatsError};
-use hh4b_massfit::Background;
+use hh4b_massfit::{Background, Tails};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, Poisson};
 use rayon::prelude::*;
 use serde::Deserialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Expected yields in the whole square [min, max]² (the paper: 64.0 ZZ and 738 QCD events).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -61,25 +62,81 @@ impl Default for ToySettings {
     }
 }
 
-/// The study as its TOML file writes it (docs/STATISTICS.md, "Uncertainty schemes").
+/// Where the shapes and yields come from when they are fitted to a job's ntuples: a samples
+/// file (its `events` view gives `weight`) and, per component, which events.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NtupleSelection {
+    /// The job's samples file (relative to the study file; `{out}` is the job's output
+    /// directory, given on the command line).
+    pub samples: PathBuf,
+    /// SQL condition on the `events` view selecting the ZZ events (e.g. a D threshold).
+    pub zz: String,
+    /// SQL condition selecting the QCD events.
+    pub qcd: String,
+    /// The column of m_h1 (default `m1`).
+    #[serde(default = "default_m1")]
+    pub m1: String,
+    /// The column of m_h2 (default `m2`).
+    #[serde(default = "default_m2")]
+    pub m2: String,
+}
+
+fn default_m1() -> String {
+    "m1".into()
+}
+fn default_m2() -> String {
+    "m2".into()
+}
+
+/// The study as its TOML file writes it (docs/STATISTICS.md, "Uncertainty schemes"): yields
+/// and shapes given, or `[ntuple]` to fit the shapes to a job's events (a given `[zz_shape]`
+/// is then the fit's start and gives its tails), with the yields of those events unless
+/// `[yields]` gives them.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UncertaintyStudy {
     /// The fit region and its masks.
     pub region: Region,
     /// Expected yields in the square.
-    pub yields: Yields,
+    #[serde(default)]
+    pub yields: Option<Yields>,
     /// Where the fitted yields are quoted.
     pub windows: Windows,
     /// The ZZ shape.
-    pub zz_shape: ZzShape,
+    #[serde(default)]
+    pub zz_shape: Option<ZzShape>,
     /// The QCD shape: the paper's smooth background function, symmetrised (its amplitude
     /// cancels in the normalisation; 1 when omitted).
-    pub qcd_shape: Background,
+    #[serde(default)]
+    pub qcd_shape: Option<Background>,
+    /// The events the yields and shapes are fitted from, instead of `yields` and the shapes.
+    #[serde(default)]
+    pub ntuple: Option<NtupleSelection>,
     /// The toys.
     #[serde(default)]
     pub toys: ToySettings,
 }
+
+/// The ZZ shape a fit to events starts from when the study gives none: the peak at m_Z, and
+/// the widths and tails of configs/uncertainty_paper.toml.
+pub const DEFAULT_ZZ_START: ZzShape = ZzShape {
+    mass: 91.19,
+    sigma_along: 10.0,
+    sigma_across: 6.5,
+    tails_along: Tails {
+        alpha_lo: 1.0,
+        n_lo: 3.0,
+        alpha_hi: 1.5,
+        n_hi: 5.0,
+    },
+    tails_across: Tails {
+        alpha_lo: 1.5,
+        n_lo: 5.0,
+        alpha_hi: 1.5,
+        n_hi: 5.0,
+    },
+};
 
 /// Mean and standard deviation of a quantity over the toys.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,7 +199,31 @@ impl UncertaintyStudy {
             path: path.to_path_buf(),
             source,
         })?;
-        UncertaintyStudy::from_toml_str(&text, &path.display().to_string())
+        let mut study = UncertaintyStudy::from_toml_str(&text, &path.display().to_string())?;
+        // A path written in a file is relative to the file's folder.
+        if let Some(n) = &mut study.ntuple {
+            n.samples = path.parent().unwrap_or(Path::new("")).join(&n.samples);
+        }
+        Ok(study)
+    }
+
+    /// The study with fitted shapes in place of its `[ntuple]`, and the fitted events' yields
+    /// unless it gives `[yields]`.
+    pub fn with_fitted(
+        &self,
+        zz: &FittedShape<ZzShape, 3>,
+        qcd: &FittedShape<Background, 2>,
+    ) -> UncertaintyStudy {
+        UncertaintyStudy {
+            yields: Some(self.yields.unwrap_or(Yields {
+                zz: zz.yield_in_square,
+                qcd: qcd.yield_in_square,
+            })),
+            zz_shape: Some(zz.shape),
+            qcd_shape: Some(qcd.shape),
+            ntuple: None,
+            ..self.clone()
+        }
     }
 
     /// Parses a study from TOML text; `origin` names it in errors.
@@ -155,6 +236,15 @@ impl UncertaintyStudy {
 
     /// Checks the inputs and integrates the shapes; every problem is named.
     pub fn prepare(&self, origin: &str) -> Result<PreparedStudy> {
+        let (Some(yields), Some(zz_shape), Some(qcd_shape)) =
+            (self.yields, self.zz_shape, self.qcd_shape)
+        else {
+            let message = match &self.ntuple {
+                Some(_) => "its [ntuple] must be fitted first (hh4b stats uncertainty does)",
+                None => "it needs [yields], [zz_shape] and [qcd_shape], or [ntuple] to fit them",
+            };
+            return Err(invalid(origin, message.into()));
+        };
         let mut problems = Vec::new();
         let r = &self.region;
         if !(r.min.is_finite() && r.max.is_finite() && r.min > 0.0 && r.max > r.min) {
@@ -163,15 +253,12 @@ impl UncertaintyStudy {
                 r.min, r.max
             ));
         }
-        for (name, value) in [
-            ("yields.zz", self.yields.zz),
-            ("yields.qcd", self.yields.qcd),
-        ] {
+        for (name, value) in [("yields.zz", yields.zz), ("yields.qcd", yields.qcd)] {
             if !(value.is_finite() && value > 0.0) {
                 problems.push(format!("{name} = {value} must be finite and > 0"));
             }
         }
-        let z = &self.zz_shape;
+        let z = &zz_shape;
         for (name, value) in [
             ("zz_shape.sigma_along", z.sigma_along),
             ("zz_shape.sigma_across", z.sigma_across),
@@ -190,7 +277,7 @@ impl UncertaintyStudy {
                 problems.push(format!("zz_shape.{name}: alphas must be > 0 and n > 1"));
             }
         }
-        if !(self.qcd_shape.x_c > 0.0 && self.qcd_shape.y_c > 0.0) {
+        if !(qcd_shape.x_c > 0.0 && qcd_shape.y_c > 0.0) {
             problems.push("qcd_shape: x_c and y_c must be > 0 (they enter logarithms)".into());
         }
         if self.toys.count < 2 {
@@ -203,8 +290,8 @@ impl UncertaintyStudy {
             return Err(invalid(origin, problems.join("; ")));
         }
         let windows = [self.windows.zz, self.windows.hh];
-        let zz = integrate(|x, y| self.zz_shape.density(x, y), r, &windows);
-        let qcd = integrate(|x, y| self.qcd_shape.symmetric_value(x, y), r, &windows);
+        let zz = integrate(|x, y| zz_shape.density(x, y), r, &windows);
+        let qcd = integrate(|x, y| qcd_shape.symmetric_value(x, y), r, &windows);
         let (low, x, y) = qcd.min_in_square;
         if !(low > 0.0) {
             problems.push(format!(
@@ -226,11 +313,13 @@ impl UncertaintyStudy {
             return Err(invalid(origin, problems.join("; ")));
         }
         let expected_in_fit = [
-            self.yields.zz * zz.fit / zz.square,
-            self.yields.qcd * qcd.fit / qcd.square,
+            yields.zz * zz.fit / zz.square,
+            yields.qcd * qcd.fit / qcd.square,
         ];
         Ok(PreparedStudy {
-            study: self.clone(),
+            region: self.region.clone(),
+            zz_shape,
+            qcd_shape,
             expected_in_fit,
             zz,
             qcd,
@@ -241,7 +330,9 @@ impl UncertaintyStudy {
 /// A checked study with its shapes integrated, ready for toys.
 #[derive(Debug, Clone)]
 pub struct PreparedStudy {
-    study: UncertaintyStudy,
+    region: Region,
+    zz_shape: ZzShape,
+    qcd_shape: Background,
     expected_in_fit: [f64; 2],
     zz: Integrals,
     qcd: Integrals,
@@ -277,7 +368,7 @@ impl PreparedStudy {
         density: impl Fn(f64, f64) -> f64,
         ceiling: f64,
     ) -> Vec<(f64, f64)> {
-        let r = &self.study.region;
+        let r = &self.region;
         let mut points = Vec::with_capacity(n as usize);
         while (points.len() as u64) < n {
             let x = r.min + (r.max - r.min) * rng.random::<f64>();
@@ -297,7 +388,7 @@ impl PreparedStudy {
         };
         let n_zz = count(&mut rng, self.expected_in_fit[0]);
         let n_qcd = count(&mut rng, self.expected_in_fit[1]);
-        let (zz, qcd) = (&self.study.zz_shape, &self.study.qcd_shape);
+        let (zz, qcd) = (&self.zz_shape, &self.qcd_shape);
         // A sum of two DCBs peaking at 1 never exceeds 2; the grid's maximum of the smooth QCD
         // shape is exceeded between grid points by far less than 5 %.
         let mut events = self.sample(&mut rng, n_zz, |x, y| zz.density(x, y), 2.0);
@@ -393,14 +484,14 @@ mod tests {
         let p = prepared(PAPER).unwrap();
         // No toy event falls in a mask.
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-        let qcd = p.study.qcd_shape;
+        let qcd = p.qcd_shape;
         let points = p.sample(
             &mut rng,
             5000,
             |x, y| qcd.symmetric_value(x, y),
             1.05 * p.qcd.max_in_fit,
         );
-        for m in &p.study.region.masks {
+        for m in &p.region.masks {
             assert!(!points.iter().any(|&(x, y)| m.contains(x, y)));
         }
         // The HH window is masked: none of it is in the fit region, yet its QCD yield is quoted.
