@@ -4,80 +4,30 @@
 //! is reported at once: unknown module types and parameters, labels on paths that nobody
 //! defined, modules on the wrong kind of path, columns that nobody produces or that have the
 //! wrong type, dependency cycles, and paths that order shared modules inconsistently.
+//!
+//! [`Job::build`] runs the planner's steps in order, each adding what it learns and every
+//! problem it finds: the source, the modules, the nodes (producers and filters) with the
+//! columns they read, the paths, the end-path modules, the end paths, and the schedule
+//! ([`crate::schedule`]).
 
-use crate::column::{ColumnSpec, ProductSpec, type_name};
-use crate::config::{Config, EndModuleKeys, ModuleConfig, OnError, ProcessConfig, SourceKeys};
+mod columns;
+mod place;
+
+use crate::config::{Config, EndModuleKeys, ModuleConfig, OnError, PathConfig};
 use crate::error::{ConfigError, FrameworkError, did_you_mean};
 use crate::mapping::MappedSource;
-use crate::module::{BuildContext, DynAnalyzer, Filter, ModuleKind, Output, Producer, Source};
+use crate::module::{BuildContext, ModuleKind, Output, Source};
 use crate::registry::{Built, Registry};
-use arrow::datatypes::{DataType, Field, FieldRef, Schema, SchemaRef};
+use crate::schedule::{
+    EndKind, EndModule, Node, NodeKind, PathPlan, Schedule, Step, find_cycle, schedule_order,
+    unused_warnings,
+};
+use arrow::datatypes::{DataType, Schema};
+use columns::Columns;
+pub(crate) use place::Place;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-
-/// What a scheduled producer or filter is.
-pub(crate) enum NodeKind {
-    Producer(Arc<dyn Producer>),
-    Filter(Arc<dyn Filter>),
-}
-
-/// A producer or filter with what it reads and writes, resolved against the available columns.
-pub(crate) struct Node {
-    pub label: String,
-    pub type_name: String,
-    pub kind: NodeKind,
-    pub consumes: Vec<String>,
-    /// Full product names (`label.name`) and their declared types.
-    pub products: Vec<(String, DataType)>,
-    /// Producer nodes whose products this node reads.
-    pub deps: Vec<usize>,
-}
-
-/// One step of a path: a node, and whether a filter's decision is inverted (`!label`).
-#[derive(Clone, Copy)]
-pub(crate) struct Step {
-    pub node: usize,
-    pub inverted: bool,
-}
-
-/// A path: its name and steps.
-pub(crate) struct PathPlan {
-    pub name: String,
-    pub steps: Vec<Step>,
-}
-
-/// An analyzer or output on an end path.
-pub(crate) struct EndModule {
-    pub label: String,
-    pub type_name: String,
-    /// Paths whose passing events it sees (all events when empty).
-    pub select: Vec<usize>,
-    /// Columns it reads (analyzers) or writes (outputs).
-    pub columns: Vec<String>,
-    pub deps: Vec<usize>,
-    pub kind: EndKind,
-}
-
-/// The two kinds of end-path module.
-pub(crate) enum EndKind {
-    Analyzer(Arc<dyn DynAnalyzer>),
-    /// Index into [`Job::outputs`]; the schema of what it writes.
-    Output(usize, SchemaRef),
-}
-
-/// The part of a job that worker threads share.
-pub(crate) struct Schedule {
-    pub process: ProcessConfig,
-    pub nodes: Vec<Node>,
-    /// Nodes in an order that respects every path and every data dependency.
-    pub order: Vec<usize>,
-    pub paths: Vec<PathPlan>,
-    pub end_modules: Vec<EndModule>,
-    pub source_label: String,
-    /// The columns the source promised.
-    pub source_schema: SchemaRef,
-}
 
 /// A built and validated job, ready to run.
 pub struct Job {
@@ -90,10 +40,29 @@ pub struct Job {
     pub warnings: Vec<String>,
 }
 
+/// A module of the config, built.
 struct Defined {
     config: ModuleConfig,
     kind: ModuleKind,
     built: Built,
+}
+
+/// The producers and filters as nodes, and the end-path modules still to place.
+struct Nodes {
+    nodes: Vec<Node>,
+    by_label: HashMap<String, usize>,
+    end: Vec<Defined>,
+}
+
+/// The build in progress: the config, the registry, and every problem found so far.
+struct Planner<'a> {
+    config: &'a Config,
+    registry: &'a Registry,
+    out_dir: &'a PathBuf,
+    errors: Vec<ConfigError>,
+    /// Problems with columns, added to `errors` only when the source was built: without its
+    /// columns every check of a consumed column would be noise.
+    column_errors: Vec<ConfigError>,
 }
 
 impl Job {
@@ -103,365 +72,41 @@ impl Job {
         registry: &Registry,
         out_dir: PathBuf,
     ) -> Result<Job, FrameworkError> {
-        let mut errors: Vec<ConfigError> = Vec::new();
-        let anchors = &config.anchors;
-        let ctx = |label: &str| BuildContext {
-            label: label.to_string(),
-            out_dir: out_dir.clone(),
+        let mut planner = Planner {
+            config: &config,
+            registry,
+            out_dir: &out_dir,
+            errors: Vec::new(),
+            column_errors: Vec::new(),
         };
         if config.process.batch_size == 0 {
-            errors.push(ConfigError::new(
-                "[process]",
-                "batch_size must be at least 1",
-            ));
+            planner
+                .errors
+                .push(Place::Process.error("batch_size must be at least 1"));
         }
-
-        let source_place = format!("source ({})", config.source.type_name);
-        let mut source_config = config.source.clone();
-        let source_keys = source_config.take_source_keys().unwrap_or_else(|msgs| {
-            errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)));
-            SourceKeys::default()
-        });
-        let source = match registry.get(&config.source.type_name) {
-            None => {
-                errors.push(ConfigError::new(
-                    &source_place,
-                    registry.unknown_type_message(&config.source.type_name),
-                ));
-                None
-            }
-            Some(t) if t.kind != ModuleKind::Source => {
-                errors.push(ConfigError::new(
-                    &source_place,
-                    format!("is a {}, not a source", t.kind),
-                ));
-                None
-            }
-            Some(t) => match t.build(
-                &anchors.resolve_table("source", &source_config.params, &t.path_params()),
-                &ctx("source"),
-            ) {
-                Ok(Built::Source(s)) => MappedSource::wrap(s, &source_keys)
-                    .map_err(|msgs| {
-                        errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)))
-                    })
-                    .ok(),
-                Ok(_) => None,
-                Err(msgs) => {
-                    errors.extend(msgs.into_iter().map(|m| ConfigError::new(&source_place, m)));
-                    None
-                }
-            },
-        };
-
-        let mut defined: Vec<Defined> = Vec::new();
-        let mut end_keys: HashMap<String, EndModuleKeys> = HashMap::new();
-        for m in &config.modules {
-            let place = format!("module '{}' ({})", m.label, m.type_name);
-            let Some(t) = registry.get(&m.type_name) else {
-                errors.push(ConfigError::new(
-                    &place,
-                    registry.unknown_type_message(&m.type_name),
-                ));
-                continue;
-            };
-            if t.kind == ModuleKind::Source {
-                errors.push(ConfigError::new(&place, "is a source: use it in [source]"));
-                continue;
-            }
-            let mut m = m.clone();
-            if matches!(t.kind, ModuleKind::Output | ModuleKind::Analyzer) {
-                match m.take_end_module_keys(t.kind == ModuleKind::Output) {
-                    Ok(keys) => {
-                        end_keys.insert(m.label.clone(), keys);
-                    }
-                    Err(msgs) => {
-                        errors.extend(msgs.into_iter().map(|msg| ConfigError::new(&place, msg)));
-                        continue;
-                    }
-                }
-            }
-            let key = format!("modules.{}", m.label);
-            let params = anchors.resolve_table(&key, &m.params, &t.path_params());
-            match t.build(&params, &ctx(&m.label)) {
-                Ok(built) => defined.push(Defined {
-                    config: m,
-                    kind: t.kind,
-                    built,
-                }),
-                Err(msgs) => {
-                    errors.extend(msgs.into_iter().map(|msg| ConfigError::new(&place, msg)))
-                }
-            }
-        }
-
-        // A module that failed to build has reported it; its products are not known, so a
-        // column of one (`label.x`) is not checked rather than reported as missing.
-        let unbuilt: Vec<String> = config
+        let source = planner.source();
+        let (defined, end_keys) = planner.modules();
+        let unbuilt = config
             .modules
             .iter()
             .map(|m| m.label.clone())
             .filter(|l| !defined.iter().any(|d| &d.config.label == l))
             .collect();
-        let of_unbuilt = |name: &str| {
-            name.split_once('.')
-                .is_some_and(|(label, _)| unbuilt.iter().any(|u| u == label))
-        };
-        let checkable = |specs: &[ColumnSpec]| -> Vec<ColumnSpec> {
-            specs
-                .iter()
-                .filter(|c| !of_unbuilt(&c.name))
-                .cloned()
-                .collect()
-        };
-
-        // Columns known before the first event: the source's, then every product.
-        let mut available: Vec<FieldRef> = source
-            .as_ref()
-            .map(|s| s.schema().fields().iter().cloned().collect())
-            .unwrap_or_default();
-        let source_columns: Vec<String> = available.iter().map(|f| f.name().clone()).collect();
-        let origin = source.as_ref().map(|s| s.origin()).unwrap_or_default();
-        let where_from = |column: &str| match source_columns.iter().any(|c| c == column) {
-            true => format!(" in {origin}"),
-            false => String::new(),
-        };
-        let mut producer_of: HashMap<String, usize> = HashMap::new();
-        let mut nodes: Vec<Node> = Vec::new();
-        let mut node_of_label: HashMap<String, usize> = HashMap::new();
-        let mut end_defs: Vec<Defined> = Vec::new();
-        let mut node_consumes: Vec<(String, Vec<ColumnSpec>)> = Vec::new();
-        for d in defined {
-            let (kind, consumes, products) = match d.built {
-                Built::Producer(p) => {
-                    let products = p.produces();
-                    (NodeKind::Producer(p.clone()), p.consumes(), products)
-                }
-                Built::Filter(f) => (NodeKind::Filter(f.clone()), f.consumes(), Vec::new()),
-                other => {
-                    end_defs.push(Defined { built: other, ..d });
-                    continue;
-                }
-            };
-            let idx = nodes.len();
-            let products: Vec<(String, DataType)> = products
-                .into_iter()
-                .map(|ProductSpec { name, data_type }| {
-                    (format!("{}.{name}", d.config.label), data_type)
-                })
-                .collect();
-            for (name, dt) in &products {
-                producer_of.insert(name.clone(), idx);
-                available.push(Arc::new(Field::new(name, dt.clone(), true)));
-            }
-            node_of_label.insert(d.config.label.clone(), idx);
-            nodes.push(Node {
-                label: d.config.label.clone(),
-                type_name: d.config.type_name.clone(),
-                kind,
-                consumes: consumes.iter().map(|c| c.name.clone()).collect(),
-                products,
-                deps: Vec::new(),
-            });
-            node_consumes.push((
-                format!("module '{}' ({})", d.config.label, d.config.type_name),
-                consumes,
-            ));
-        }
-        // Checked once all products are known: a module may read a product of one declared later.
-        // Without the source's columns, every check of a consumed column would be noise.
-        let mut column_errors = Vec::new();
-        for (node, (place, consumes)) in nodes.iter_mut().zip(&node_consumes) {
-            node.deps = check_consumes(
-                place,
-                &checkable(consumes),
-                &available,
-                &producer_of,
-                &where_from,
-                &mut column_errors,
-            );
-        }
-
-        let path_names: Vec<String> = config.paths.iter().map(|p| p.name.clone()).collect();
-        let end_labels: HashMap<&str, ModuleKind> = end_defs
-            .iter()
-            .map(|d| (d.config.label.as_str(), d.kind))
-            .collect();
-        let known_labels: Vec<&str> = config.modules.iter().map(|m| m.label.as_str()).collect();
-        let mut paths = Vec::new();
-        for p in &config.paths {
-            let place = format!("path '{}'", p.name);
-            let mut steps: Vec<Step> = Vec::new();
-            for entry in &p.modules {
-                let (inverted, label) = match entry.strip_prefix('!') {
-                    Some(l) => (true, l),
-                    None => (false, entry.as_str()),
-                };
-                if let Some(&node) = node_of_label.get(label) {
-                    if inverted && matches!(nodes[node].kind, NodeKind::Producer(_)) {
-                        errors.push(ConfigError::new(
-                            &place,
-                            format!("'!{label}': only filters can be inverted"),
-                        ));
-                    }
-                    if steps.iter().any(|s| s.node == node) {
-                        errors.push(ConfigError::new(&place, format!("'{label}' appears twice")));
-                    }
-                    steps.push(Step { node, inverted });
-                } else if let Some(kind) = end_labels.get(label) {
-                    errors.push(ConfigError::new(
-                        &place,
-                        format!("'{label}' is an {kind}: put it on an end path"),
-                    ));
-                } else if !known_labels.contains(&label) {
-                    errors.push(ConfigError::new(
-                        &place,
-                        format!(
-                            "no module '{label}'{}",
-                            did_you_mean(label, known_labels.iter().copied())
-                        ),
-                    ));
-                }
-            }
-            paths.push(PathPlan {
-                name: p.name.clone(),
-                steps,
-            });
-        }
-
-        let mut trigger_fields = available.clone();
-        for p in &config.paths {
-            trigger_fields.push(Arc::new(Field::new(
-                format!("path.{}", p.name),
-                DataType::Boolean,
-                true,
-            )));
-        }
-        let mut end_modules = Vec::new();
-        let mut outputs: Vec<Box<dyn Output>> = Vec::new();
-        for d in end_defs {
-            let place = format!("module '{}' ({})", d.config.label, d.config.type_name);
-            let keys = end_keys.remove(&d.config.label).unwrap_or_default();
-            let mut select = Vec::new();
-            for s in &keys.select_events {
-                match path_names.iter().position(|p| p == s) {
-                    Some(i) => select.push(i),
-                    None => errors.push(ConfigError::new(
-                        &place,
-                        format!(
-                            "select_events: no path '{s}'{}",
-                            did_you_mean(s, path_names.iter().map(String::as_str))
-                        ),
-                    )),
-                }
-            }
-            let (columns, deps, kind) = match d.built {
-                Built::Analyzer(a) => {
-                    let consumes = a.consumes();
-                    let deps = check_consumes(
-                        &place,
-                        &checkable(&consumes),
-                        &trigger_fields,
-                        &producer_of,
-                        &where_from,
-                        &mut column_errors,
-                    );
-                    (
-                        consumes.into_iter().map(|c| c.name).collect(),
-                        deps,
-                        EndKind::Analyzer(a),
-                    )
-                }
-                Built::Output(o) => {
-                    let patterns: Option<Vec<String>> = keys
-                        .columns
-                        .as_ref()
-                        .map(|ps| ps.iter().filter(|p| !of_unbuilt(p)).cloned().collect());
-                    let fields = resolve_columns(
-                        &place,
-                        patterns.as_deref(),
-                        &trigger_fields,
-                        &mut column_errors,
-                    );
-                    let names: Vec<String> = fields.iter().map(|f| f.name().clone()).collect();
-                    let deps = dedup(
-                        names
-                            .iter()
-                            .filter_map(|n| producer_of.get(n).copied())
-                            .collect(),
-                    );
-                    outputs.push(o);
-                    (
-                        names,
-                        deps,
-                        EndKind::Output(outputs.len() - 1, Arc::new(Schema::new(fields))),
-                    )
-                }
-                _ => continue,
-            };
-            end_modules.push(EndModule {
-                label: d.config.label.clone(),
-                type_name: d.config.type_name.clone(),
-                select,
-                columns,
-                deps,
-                kind,
-            });
-        }
-        let end_index: HashMap<&str, usize> = end_modules
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (m.label.as_str(), i))
-            .collect();
-        let mut end_paths = Vec::new();
-        for p in &config.endpaths {
-            let place = format!("endpath '{}'", p.name);
-            if path_names.contains(&p.name) {
-                errors.push(ConfigError::new(&place, "has the name of a path"));
-            }
-            let mut members = Vec::new();
-            for label in &p.modules {
-                if let Some(&i) = end_index.get(label.as_str()) {
-                    members.push(i);
-                } else if let Some(&n) = node_of_label.get(label.trim_start_matches('!')) {
-                    let what = match nodes[n].kind {
-                        NodeKind::Filter(_) => {
-                            "is a filter: filters cannot run on end paths (use select_events)"
-                        }
-                        NodeKind::Producer(_) => {
-                            "is a producer: producers run on paths, or on demand when consumed"
-                        }
-                    };
-                    errors.push(ConfigError::new(&place, format!("'{label}' {what}")));
-                } else if !known_labels.contains(&label.as_str()) {
-                    errors.push(ConfigError::new(
-                        &place,
-                        format!(
-                            "no module '{label}'{}",
-                            did_you_mean(label, known_labels.iter().copied())
-                        ),
-                    ));
-                }
-            }
-            end_paths.push((p.name.clone(), members));
-        }
-
+        let mut columns = Columns::new(source.as_deref(), unbuilt);
+        let Nodes {
+            nodes,
+            by_label,
+            end,
+        } = planner.nodes(defined, &mut columns);
+        let paths = planner.paths(&nodes, &by_label, &end);
+        let (mut end_modules, outputs) = planner.end_modules(end, end_keys, &columns);
+        let end_paths = planner.end_paths(&end_modules, &nodes, &by_label);
         if source.is_some() {
-            errors.extend(column_errors);
+            let column_errors = std::mem::take(&mut planner.column_errors);
+            planner.errors.extend(column_errors);
         }
-        if let Some(cycle) = find_cycle(&nodes) {
-            errors.push(ConfigError::new(
-                "schedule",
-                format!("producers depend on each other in a cycle: {cycle}"),
-            ));
-        }
-        let order = match schedule_order(&nodes, &paths) {
-            Ok(order) => order,
-            Err(message) => {
-                errors.push(ConfigError::new("schedule", message));
-                Vec::new()
-            }
-        };
+        planner.check_cycles(&nodes);
+        let order = planner.order(&nodes, &paths);
         let warnings = unused_warnings(&nodes, &paths, &end_modules, &end_paths);
         // An analyzer or output on no end path never runs (and is warned about).
         let mut index = 0;
@@ -471,16 +116,17 @@ impl Job {
                 .iter()
                 .any(|(_, members)| members.contains(&(index - 1)))
         });
+        let errors = planner.errors;
         match source {
             Some(source) if errors.is_empty() => Ok(Job {
                 schedule: Schedule {
                     source_schema: source.schema(),
-                    process: config.process,
+                    process: config.process.clone(),
                     nodes,
                     order,
                     paths,
                     end_modules,
-                    source_label: config.source.type_name,
+                    source_label: config.source.type_name.clone(),
                 },
                 source,
                 outputs,
@@ -497,214 +143,320 @@ impl Job {
     }
 }
 
-/// Checks that every consumed column exists with the right type; returns the producer nodes
-/// it depends on.
-fn check_consumes(
-    place: &str,
-    consumes: &[ColumnSpec],
-    available: &[FieldRef],
-    producer_of: &HashMap<String, usize>,
-    where_from: &dyn Fn(&str) -> String,
-    errors: &mut Vec<ConfigError>,
-) -> Vec<usize> {
-    let mut deps = Vec::new();
-    for c in consumes {
-        match available.iter().find(|f| f.name() == &c.name) {
-            None => {
-                let hint = if c.name.starts_with("path.") {
-                    " (trigger results exist only for end-path modules)".to_string()
-                } else {
-                    did_you_mean(&c.name, available.iter().map(|f| f.name().as_str()))
-                };
-                errors.push(ConfigError::new(
-                    place,
-                    format!("consumes column '{}', which neither the source nor any producer provides{hint}", c.name),
-                ));
-            }
-            Some(f) if !c.ty.accepts(f.data_type()) => errors.push(ConfigError::new(
-                place,
-                format!(
-                    "consumes column '{}' as {}, but it is {}{}",
-                    c.name,
-                    c.ty,
-                    type_name(f.data_type()),
-                    where_from(&c.name)
-                ),
-            )),
-            Some(_) => deps.extend(producer_of.get(&c.name).copied()),
+impl Planner<'_> {
+    fn context(&self, label: &str) -> BuildContext {
+        BuildContext {
+            label: label.to_string(),
+            out_dir: self.out_dir.clone(),
         }
     }
-    dedup(deps)
-}
 
-fn dedup(mut v: Vec<usize>) -> Vec<usize> {
-    v.sort_unstable();
-    v.dedup();
-    v
-}
+    /// The source, wrapped in its renames and casts.
+    fn source(&mut self) -> Option<Box<dyn Source>> {
+        let config = &self.config.source;
+        let place = Place::Source(&config.type_name);
+        let mut source_config = config.clone();
+        let keys = source_config.take_source_keys().unwrap_or_else(|msgs| {
+            self.errors.extend(place.errors(msgs));
+            Default::default()
+        });
+        let t = match self.registry.get(&config.type_name) {
+            None => {
+                let message = self.registry.unknown_type_message(&config.type_name);
+                self.errors.push(place.error(message));
+                return None;
+            }
+            Some(t) if t.kind != ModuleKind::Source => {
+                self.errors
+                    .push(place.error(format!("is a {}, not a source", t.kind)));
+                return None;
+            }
+            Some(t) => t,
+        };
+        let params =
+            self.config
+                .anchors
+                .resolve_table("source", &source_config.params, &t.path_params());
+        match t.build(&params, &self.context("source")) {
+            Ok(Built::Source(s)) => MappedSource::wrap(s, &keys)
+                .map_err(|msgs| self.errors.extend(place.errors(msgs)))
+                .ok(),
+            Ok(_) => None,
+            Err(msgs) => {
+                self.errors.extend(place.errors(msgs));
+                None
+            }
+        }
+    }
 
-/// The fields an output writes: all columns, or those matching its names and globs in order.
-fn resolve_columns(
-    place: &str,
-    patterns: Option<&[String]>,
-    fields: &[FieldRef],
-    errors: &mut Vec<ConfigError>,
-) -> Vec<FieldRef> {
-    let Some(patterns) = patterns else {
-        return fields.to_vec();
-    };
-    let mut out: Vec<FieldRef> = Vec::new();
-    for p in patterns {
-        let pattern = match glob::Pattern::new(p) {
-            Ok(pattern) => pattern,
-            Err(e) => {
-                errors.push(ConfigError::new(
-                    place,
-                    format!("columns: bad pattern '{p}': {e}"),
-                ));
+    /// Every module built, with the end-path keys (`select_events`, `columns`) of analyzers
+    /// and outputs taken out of their parameters.
+    fn modules(&mut self) -> (Vec<Defined>, HashMap<String, EndModuleKeys>) {
+        let mut defined = Vec::new();
+        let mut end_keys = HashMap::new();
+        for m in &self.config.modules {
+            let place = Place::Module(&m.label, &m.type_name);
+            let Some(t) = self.registry.get(&m.type_name) else {
+                let message = self.registry.unknown_type_message(&m.type_name);
+                self.errors.push(place.error(message));
+                continue;
+            };
+            if t.kind == ModuleKind::Source {
+                self.errors
+                    .push(place.error("is a source: use it in [source]"));
                 continue;
             }
-        };
-        let matched: Vec<&FieldRef> = fields
-            .iter()
-            .filter(|f| pattern.matches(f.name()))
-            .collect();
-        if matched.is_empty() {
-            errors.push(ConfigError::new(
-                place,
-                format!(
-                    "columns: '{p}' matches no column{}",
-                    did_you_mean(p, fields.iter().map(|f| f.name().as_str()))
-                ),
-            ));
-        }
-        for f in matched {
-            if !out.iter().any(|o| o.name() == f.name()) {
-                out.push(f.clone());
-            }
-        }
-    }
-    out
-}
-
-/// A dependency cycle among producers, as "a → b → a", if there is one.
-fn find_cycle(nodes: &[Node]) -> Option<String> {
-    fn visit(
-        n: usize,
-        nodes: &[Node],
-        state: &mut [u8],
-        stack: &mut Vec<usize>,
-    ) -> Option<Vec<usize>> {
-        state[n] = 1;
-        stack.push(n);
-        for &d in &nodes[n].deps {
-            if state[d] == 1 {
-                let start = stack.iter().position(|&s| s == d).unwrap_or(0);
-                let mut cycle = stack[start..].to_vec();
-                cycle.push(d);
-                return Some(cycle);
-            }
-            if state[d] == 0 {
-                if let Some(c) = visit(d, nodes, state, stack) {
-                    return Some(c);
+            let mut m = m.clone();
+            if matches!(t.kind, ModuleKind::Output | ModuleKind::Analyzer) {
+                match m.take_end_module_keys(t.kind == ModuleKind::Output) {
+                    Ok(keys) => {
+                        end_keys.insert(m.label.clone(), keys);
+                    }
+                    Err(msgs) => {
+                        self.errors.extend(place.errors(msgs));
+                        continue;
+                    }
                 }
             }
+            let key = format!("modules.{}", m.label);
+            let params = self
+                .config
+                .anchors
+                .resolve_table(&key, &m.params, &t.path_params());
+            match t.build(&params, &self.context(&m.label)) {
+                Ok(built) => defined.push(Defined {
+                    config: m,
+                    kind: t.kind,
+                    built,
+                }),
+                Err(msgs) => self.errors.extend(place.errors(msgs)),
+            }
         }
-        stack.pop();
-        state[n] = 2;
-        None
+        (defined, end_keys)
     }
-    let mut state = vec![0u8; nodes.len()];
-    for n in 0..nodes.len() {
-        if state[n] == 0 {
-            if let Some(cycle) = visit(n, nodes, &mut state, &mut Vec::new()) {
-                return Some(
-                    cycle
-                        .iter()
-                        .rev()
-                        .map(|&i| nodes[i].label.as_str())
-                        .collect::<Vec<_>>()
-                        .join(" → "),
+
+    /// The producers and filters as nodes, their products added to `columns` and what they
+    /// read checked once all products are known (a module may read a product of one declared
+    /// later).
+    fn nodes(&mut self, defined: Vec<Defined>, columns: &mut Columns) -> Nodes {
+        let mut nodes: Vec<Node> = Vec::new();
+        let mut by_label = HashMap::new();
+        let mut end = Vec::new();
+        let mut consumed = Vec::new();
+        for d in defined {
+            let (kind, consumes, products) = match d.built {
+                Built::Producer(p) => {
+                    let products = p.produces();
+                    (NodeKind::Producer(p.clone()), p.consumes(), products)
+                }
+                Built::Filter(f) => (NodeKind::Filter(f.clone()), f.consumes(), Vec::new()),
+                other => {
+                    end.push(Defined { built: other, ..d });
+                    continue;
+                }
+            };
+            let products: Vec<(String, DataType)> = products
+                .into_iter()
+                .map(|p| (format!("{}.{}", d.config.label, p.name), p.data_type))
+                .collect();
+            columns.add_products(nodes.len(), &products);
+            by_label.insert(d.config.label.clone(), nodes.len());
+            nodes.push(Node {
+                label: d.config.label,
+                type_name: d.config.type_name,
+                kind,
+                consumes: consumes.iter().map(|c| c.name.clone()).collect(),
+                products,
+                deps: Vec::new(),
+            });
+            consumed.push(consumes);
+        }
+        for (node, consumes) in nodes.iter_mut().zip(&consumed) {
+            let place = Place::Module(&node.label, &node.type_name);
+            node.deps =
+                columns.check_consumes(&place, consumes, &columns.fields, &mut self.column_errors);
+        }
+        Nodes {
+            nodes,
+            by_label,
+            end,
+        }
+    }
+
+    /// Each path as steps over the nodes; labels that are not producers or filters named.
+    fn paths(
+        &mut self,
+        nodes: &[Node],
+        by_label: &HashMap<String, usize>,
+        end: &[Defined],
+    ) -> Vec<PathPlan> {
+        self.config
+            .paths
+            .iter()
+            .map(|p| PathPlan {
+                name: p.name.clone(),
+                steps: self.steps(p, nodes, by_label, end),
+            })
+            .collect()
+    }
+
+    fn steps(
+        &mut self,
+        path: &PathConfig,
+        nodes: &[Node],
+        by_label: &HashMap<String, usize>,
+        end: &[Defined],
+    ) -> Vec<Step> {
+        let place = Place::Path(&path.name);
+        let mut steps: Vec<Step> = Vec::new();
+        for entry in &path.modules {
+            let (inverted, label) = match entry.strip_prefix('!') {
+                Some(l) => (true, l),
+                None => (false, entry.as_str()),
+            };
+            if let Some(&node) = by_label.get(label) {
+                if inverted && matches!(nodes[node].kind, NodeKind::Producer(_)) {
+                    self.errors
+                        .push(place.error(format!("'!{label}': only filters can be inverted")));
+                }
+                if steps.iter().any(|s| s.node == node) {
+                    self.errors
+                        .push(place.error(format!("'{label}' appears twice")));
+                }
+                steps.push(Step { node, inverted });
+            } else if let Some(d) = end.iter().find(|d| d.config.label == label) {
+                self.errors.push(
+                    place.error(format!("'{label}' is an {}: put it on an end path", d.kind)),
                 );
+            } else if let Some(message) = self.unknown_label(label) {
+                self.errors.push(place.error(message));
             }
         }
+        steps
     }
-    None
-}
 
-/// An order of the nodes on paths in which each runs after its predecessors on every path
-/// and after the producers it reads, so that it runs once per batch for the union of the
-/// events its paths still hold.
-fn schedule_order(nodes: &[Node], paths: &[PathPlan]) -> Result<Vec<usize>, String> {
-    let on_path: Vec<bool> = (0..nodes.len())
-        .map(|n| paths.iter().any(|p| p.steps.iter().any(|s| s.node == n)))
-        .collect();
-    let mut preds: Vec<Vec<usize>> = vec![Vec::new(); nodes.len()];
-    for p in paths {
-        for w in p.steps.windows(2) {
-            preds[w[1].node].push(w[0].node);
+    /// "no module 'x' (did you mean 'y'?)" for a label no module of the config has.
+    fn unknown_label(&self, label: &str) -> Option<String> {
+        let known = self.config.modules.iter().map(|m| m.label.as_str());
+        if known.clone().any(|k| k == label) {
+            return None;
         }
+        Some(format!("no module '{label}'{}", did_you_mean(label, known)))
     }
-    for (n, node) in nodes.iter().enumerate() {
-        preds[n].extend(node.deps.iter().copied().filter(|&d| on_path[d]));
-    }
-    let mut placed = vec![false; nodes.len()];
-    let mut order = Vec::new();
-    loop {
-        let next = (0..nodes.len())
-            .find(|&n| on_path[n] && !placed[n] && preds[n].iter().all(|&p| placed[p]));
-        match next {
-            Some(n) => {
-                placed[n] = true;
-                order.push(n);
+
+    /// The analyzers and outputs with the events they see (`select_events`) and the columns
+    /// they read or write, checked against every column and the trigger results.
+    fn end_modules(
+        &mut self,
+        end: Vec<Defined>,
+        mut end_keys: HashMap<String, EndModuleKeys>,
+        columns: &Columns,
+    ) -> (Vec<EndModule>, Vec<Box<dyn Output>>) {
+        let path_names: Vec<&str> = self.config.paths.iter().map(|p| p.name.as_str()).collect();
+        let fields = columns.with_trigger_results(path_names.iter().copied());
+        let mut modules = Vec::new();
+        let mut outputs: Vec<Box<dyn Output>> = Vec::new();
+        for d in end {
+            let place = Place::Module(&d.config.label, &d.config.type_name);
+            let keys = end_keys.remove(&d.config.label).unwrap_or_default();
+            let mut select = Vec::new();
+            for s in &keys.select_events {
+                match path_names.iter().position(|p| p == s) {
+                    Some(i) => select.push(i),
+                    None => self.errors.push(place.error(format!(
+                        "select_events: no path '{s}'{}",
+                        did_you_mean(s, path_names.iter().copied())
+                    ))),
+                }
             }
-            None => break,
+            let (names, deps, kind) = match d.built {
+                Built::Analyzer(a) => {
+                    let consumes = a.consumes();
+                    let deps =
+                        columns.check_consumes(&place, &consumes, &fields, &mut self.column_errors);
+                    let names = consumes.into_iter().map(|c| c.name).collect();
+                    (names, deps, EndKind::Analyzer(a))
+                }
+                Built::Output(o) => {
+                    let written = columns.resolve_output(
+                        &place,
+                        keys.columns.as_deref(),
+                        &fields,
+                        &mut self.column_errors,
+                    );
+                    let names: Vec<String> = written.iter().map(|f| f.name().clone()).collect();
+                    let deps = columns.producers(&names);
+                    outputs.push(o);
+                    let kind = EndKind::Output(outputs.len() - 1, Arc::new(Schema::new(written)));
+                    (names, deps, kind)
+                }
+                _ => continue,
+            };
+            modules.push(EndModule {
+                label: d.config.label.clone(),
+                type_name: d.config.type_name.clone(),
+                select,
+                columns: names,
+                deps,
+                kind,
+            });
         }
+        (modules, outputs)
     }
-    let stuck: Vec<&str> = (0..nodes.len())
-        .filter(|&n| on_path[n] && !placed[n])
-        .map(|n| nodes[n].label.as_str())
-        .collect();
-    if stuck.is_empty() {
-        Ok(order)
-    } else {
-        Err(format!(
-            "paths order modules inconsistently (or a module on a path reads a product of a module after it): {}",
-            stuck.join(", ")
-        ))
-    }
-}
 
-fn unused_warnings(
-    nodes: &[Node],
-    paths: &[PathPlan],
-    end: &[EndModule],
-    end_paths: &[(String, Vec<usize>)],
-) -> Vec<String> {
-    let mut warnings = Vec::new();
-    let consumed: Vec<usize> = nodes
-        .iter()
-        .flat_map(|n| n.deps.iter().copied())
-        .chain(end.iter().flat_map(|e| e.deps.iter().copied()))
-        .collect();
-    for (i, n) in nodes.iter().enumerate() {
-        let scheduled = paths.iter().any(|p| p.steps.iter().any(|s| s.node == i));
-        if !scheduled && (matches!(n.kind, NodeKind::Filter(_)) || !consumed.contains(&i)) {
-            warnings.push(format!(
-                "module '{}' ({}) is on no path and nothing consumes it: it never runs",
-                n.label, n.type_name
-            ));
+    /// Each end path with its members (indices into `end_modules`); producers and filters on
+    /// an end path named.
+    fn end_paths(
+        &mut self,
+        end_modules: &[EndModule],
+        nodes: &[Node],
+        by_label: &HashMap<String, usize>,
+    ) -> Vec<(String, Vec<usize>)> {
+        let mut end_paths = Vec::new();
+        for p in &self.config.endpaths {
+            let place = Place::EndPath(&p.name);
+            if self.config.paths.iter().any(|q| q.name == p.name) {
+                self.errors.push(place.error("has the name of a path"));
+            }
+            let mut members = Vec::new();
+            for label in &p.modules {
+                if let Some(i) = end_modules.iter().position(|m| &m.label == label) {
+                    members.push(i);
+                } else if let Some(&n) = by_label.get(label.trim_start_matches('!')) {
+                    let what = match nodes[n].kind {
+                        NodeKind::Filter(_) => {
+                            "is a filter: filters cannot run on end paths (use select_events)"
+                        }
+                        NodeKind::Producer(_) => {
+                            "is a producer: producers run on paths, or on demand when consumed"
+                        }
+                    };
+                    self.errors.push(place.error(format!("'{label}' {what}")));
+                } else if let Some(message) = self.unknown_label(label) {
+                    self.errors.push(place.error(message));
+                }
+            }
+            end_paths.push((p.name.clone(), members));
+        }
+        end_paths
+    }
+
+    /// No producers depending on each other in a cycle.
+    fn check_cycles(&mut self, nodes: &[Node]) {
+        if let Some(cycle) = find_cycle(nodes) {
+            self.errors.push(Place::Schedule.error(format!(
+                "producers depend on each other in a cycle: {cycle}"
+            )));
         }
     }
-    for (i, e) in end.iter().enumerate() {
-        if !end_paths.iter().any(|(_, m)| m.contains(&i)) {
-            warnings.push(format!(
-                "module '{}' ({}) is on no end path: it never runs",
-                e.label, e.type_name
-            ));
-        }
+
+    /// The order the nodes run in (empty, with the problem named, if the paths disagree).
+    fn order(&mut self, nodes: &[Node], paths: &[PathPlan]) -> Vec<usize> {
+        schedule_order(nodes, paths).unwrap_or_else(|message| {
+            self.errors.push(Place::Schedule.error(message));
+            Vec::new()
+        })
     }
-    warnings
 }
 
 #[cfg(test)]

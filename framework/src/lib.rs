@@ -23,6 +23,7 @@ pub mod params;
 mod progress;
 pub mod registry;
 pub mod report;
+mod schedule;
 pub mod shard;
 pub mod workflow;
 

@@ -4,11 +4,11 @@ use super::batch::Processed;
 use super::state::{SavedPart, ShardState, TimingState};
 use super::stats::{StepCount, Timing};
 use crate::error::FrameworkError;
-use crate::job::{EndKind, EndModule, Schedule};
 use crate::module::Output;
 use crate::report::{
     EndModuleReport, ModuleInPath, ModuleTime, PathReport, SkippedFile, TimeReport, TrigReport,
 };
+use crate::schedule::{EndKind, EndModule, Schedule};
 use hdrhistogram::Histogram;
 use std::any::Any;
 use std::path::PathBuf;

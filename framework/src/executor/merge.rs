@@ -8,7 +8,8 @@ use super::collect::Collector;
 use super::state::ShardState;
 use super::{RunSummary, available_cores, commit_outputs, write_reports};
 use crate::error::FrameworkError;
-use crate::job::{EndKind, Job};
+use crate::job::Job;
+use crate::schedule::EndKind;
 use std::path::PathBuf;
 
 /// One finished shard: its directory and what it saved.
@@ -61,7 +62,7 @@ pub fn merge(job: Job, shards: &[ShardInput]) -> Result<RunSummary, FrameworkErr
 
 /// Opens every output and appends the shards' files to it, shard by shard.
 fn append_outputs(
-    schedule: &crate::job::Schedule,
+    schedule: &crate::schedule::Schedule,
     outputs: &mut [Box<dyn crate::module::Output>],
     shards: &[ShardInput],
 ) -> Result<(), FrameworkError> {
