@@ -60,32 +60,17 @@ pub fn fit_zz_shape(
     start: &ZzShape,
     what: &str,
 ) -> Result<FittedShape<ZzShape, 3>> {
-    let shape = |p: &[f64; 3]| ZzShape {
-        mass: p[0],
-        sigma_along: p[1],
-        sigma_across: p[2],
-        ..*start
+    let shape = |p: &[f64; 3]| {
+        let in_domain = p[0] > region.min && p[0] < region.max && p[1] > 0.5 && p[2] > 0.5;
+        in_domain.then(|| ZzShape {
+            mass: p[0],
+            sigma_along: p[1],
+            sigma_across: p[2],
+            ..*start
+        })
     };
-    let in_domain =
-        |p: &[f64; 3]| p[0] > region.min && p[0] < region.max && p[1] > 0.5 && p[2] > 0.5;
-    let (parameters, errors, events) = fit(
-        points,
-        region,
-        [start.mass, start.sigma_along, start.sigma_across],
-        |p| {
-            in_domain(p)
-                .then(|| shape(p))
-                .map(|s| move |x, y| s.density(x, y))
-        },
-        what,
-    )?;
-    Ok(FittedShape {
-        shape: shape(&parameters),
-        parameters,
-        errors,
-        events,
-        yield_in_square: yield_in_square(points, region),
-    })
+    let start = [start.mass, start.sigma_along, start.sigma_across];
+    fit(points, region, start, shape, ZzShape::density, what)
 }
 
 /// Fits the symmetrised smooth QCD shape to `points`; `what` names the events in errors.
@@ -95,37 +80,28 @@ pub fn fit_qcd_shape(
     what: &str,
 ) -> Result<FittedShape<Background, 2>> {
     let centre = 0.5 * (region.min + region.max);
-    let shape = |p: &[f64; 2]| Background {
-        amplitude: 1.0,
-        x_c: centre,
-        y_c: centre,
-        s_x: p[0],
-        s_y: p[0],
-        l_x: p[1],
-        l_y: p[1],
-    };
     // Positive over the whole square (on the integration grid), as the study requires.
-    let positive = |b: &Background| {
-        let i = integrate(|x, y| b.symmetric_value(x, y), region, &[]);
-        i.min_in_square.0 > 0.0
+    let shape = |p: &[f64; 2]| {
+        let b = Background {
+            amplitude: 1.0,
+            x_c: centre,
+            y_c: centre,
+            s_x: p[0],
+            s_y: p[0],
+            l_x: p[1],
+            l_y: p[1],
+        };
+        let lowest = integrate(|x, y| b.symmetric_value(x, y), region, &[]).min_in_square;
+        (lowest.0 > 0.0).then_some(b)
     };
-    let (parameters, errors, events) = fit(
+    fit(
         points,
         region,
         [0.0, 0.0],
-        |p| {
-            let b = shape(p);
-            positive(&b).then_some(move |x, y| b.symmetric_value(x, y))
-        },
+        shape,
+        Background::symmetric_value,
         what,
-    )?;
-    Ok(FittedShape {
-        shape: shape(&parameters),
-        parameters,
-        errors,
-        events,
-        yield_in_square: yield_in_square(points, region),
-    })
+    )
 }
 
 fn yield_in_square(points: &[MassPoint], region: &Region) -> f64 {
@@ -136,15 +112,16 @@ fn yield_in_square(points: &[MassPoint], region: &Region) -> f64 {
         .sum()
 }
 
-/// The fit itself: `density(θ)` is the shape at θ, or `None` outside its domain. Returns the
-/// parameters, their errors and the number of events fitted.
-fn fit<const D: usize, F: Fn(f64, f64) -> f64>(
+/// The fit itself: `shape(θ)` is the shape at θ, or `None` outside its domain, and
+/// `density` its value at a point.
+fn fit<S, const D: usize>(
     points: &[MassPoint],
     region: &Region,
     start: [f64; D],
-    density: impl Fn(&[f64; D]) -> Option<F>,
+    shape: impl Fn(&[f64; D]) -> Option<S>,
+    density: impl Fn(&S, f64, f64) -> f64,
     what: &str,
-) -> Result<([f64; D], [f64; D], usize)> {
+) -> Result<FittedShape<S, D>> {
     let problem = |message: String| StatsError::Study {
         origin: what.to_string(),
         message,
@@ -175,7 +152,8 @@ fn fit<const D: usize, F: Fn(f64, f64) -> f64>(
         ));
     }
     let nll = |theta: &[f64; D]| -> Option<f64> {
-        let f = density(theta)?;
+        let s = shape(theta)?;
+        let f = |x: f64, y: f64| density(&s, x, y);
         let norm = integrate(&f, region, &[]).fit;
         if !(norm > 0.0 && norm.is_finite()) {
             return None;
@@ -214,7 +192,13 @@ fn fit<const D: usize, F: Fn(f64, f64) -> f64>(
     let errors = errors.ok_or_else(|| {
         problem("the fitted shape is not a minimum (its Hessian is not positive definite)".into())
     })?;
-    Ok((theta, errors, fitted.len()))
+    Ok(FittedShape {
+        shape: shape(&theta).ok_or_else(|| problem("the fitted shape left its domain".into()))?,
+        parameters: theta,
+        errors,
+        events: fitted.len(),
+        yield_in_square: yield_in_square(points, region),
+    })
 }
 
 /// Value, gradient and Hessian of `f` at `x` by central differences with `steps`.
