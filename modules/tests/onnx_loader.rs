@@ -3,7 +3,7 @@
 mod common;
 
 use common::shared_model;
-use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, fold_static_ifs, run_items};
+use hh4b_modules::onnx::{Batching, OnnxModel, Pass, SequenceItem, fold_static_ifs, run_items};
 use tract_onnx::pb::tensor_shape_proto::{Dimension, dimension};
 use tract_onnx::pb::type_proto::{Tensor as TensorType, Value};
 use tract_onnx::pb::{
@@ -196,14 +196,8 @@ fn sophonak4_loads_as_it_is_on_disk() {
     // its exporter computed the full pair matrix, so it has no ScatterND. Its scores are
     // checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
-        (
-            model.fast_scatters(),
-            model.pointwise_mlps(),
-            model.bias_softmaxes(),
-            model.bias_attentions(),
-            model.layer_norms()
-        ),
-        (0, 1, 11, 10, 44),
+        Pass::ALL.map(|p| model.rewritten(p)),
+        [0, 1, 11, 10, 44],
         "{model:?}"
     );
     let err = model

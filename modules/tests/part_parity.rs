@@ -4,7 +4,7 @@
 //! exports) and the committed toy model (`models/part_toy_seed1.onnx`,
 //! `tests/fixtures/part/reference_toy_seed1.json`, made by `training/part_parity.py` too).
 
-use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, run_items};
+use hh4b_modules::onnx::{Batching, OnnxModel, Pass, SequenceItem, run_items};
 use std::path::PathBuf;
 
 const TOLERANCE: f32 = 1e-4;
@@ -68,22 +68,22 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
         "the exporter's class-token If is folded"
     );
     assert_eq!(
-        model.fast_scatters(),
+        model.rewritten(Pass::FastScatter),
         2,
         "the pair embedding's two ScatterNDs run fast"
     );
     assert_eq!(
-        model.pointwise_mlps(),
+        model.rewritten(Pass::PointwiseMlp),
         1,
         "the pair embedding's MLP runs as one fused operator"
     );
     assert_eq!(
-        model.bias_softmaxes(),
+        model.rewritten(Pass::BiasSoftmax),
         3,
         "both particle blocks and the class block add their attention bias inside the softmax"
     );
     assert_eq!(
-        model.bias_attentions(),
+        model.rewritten(Pass::BiasAttention),
         3,
         "the three blocks run their attention one head at a time"
     );

@@ -5,7 +5,8 @@
 //! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
 //! the attention bias added inside the softmax ([`bias_softmax`]) and that softmax run with
 //! the products around it, one head at a time ([`attention`]), layer norms with vector sums
-//! ([`layer_norm`]). Each pass is checked against tract's own graph in its unit tests.
+//! ([`layer_norm`]), run as the list of [`passes`]. Each pass is checked against tract's own
+//! graph in its unit tests.
 //! [`run_items`] feeds variable-length items at their real length, batched by similar length
 //! and run in parallel with rayon.
 
@@ -16,6 +17,7 @@ pub mod fold_if;
 mod lanes;
 pub mod layer_norm;
 pub mod model;
+pub mod passes;
 pub mod pointwise_mlp;
 mod rewrite;
 pub mod runner;
@@ -25,6 +27,7 @@ mod test_models;
 
 pub use fold_if::{FoldedIf, fold_static_ifs};
 pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};
+pub use passes::Pass;
 pub use runner::{Batching, SequenceItem, plan_batches, profile_items, run_items};
 
 /// What a model module (`ParTClassifier`, `SophonAK4`) says to the former `batch_size` key.

@@ -3,18 +3,13 @@
 //! Models follow the weaver convention: every input is `[N, C, P]` (batch, channels,
 //! particles) with `N` and `P` dynamic, and the first output is `[N, K]`. The file is read as
 //! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
-//! after tract's decluttering [`use_fast_scatters`] swaps in a faster `ScatterND` and
-//! [`fuse_pointwise_mlps`] runs chains of 1×1 convolutions as one operator and
-//! [`fuse_bias_softmaxes`] adds the attention bias inside the softmax, which
-//! [`fuse_bias_attentions`] then runs with the products around it, one head at a time;
-//! [`use_last_axis_layer_norms`] swaps in layer norms that sum in vector lanes.
+//! after tract's decluttering the [`Pass`]es run in order: a faster `ScatterND`, chains of
+//! 1×1 convolutions as one operator, the attention bias added inside the softmax, which then
+//! runs with the products around it, one head at a time, and layer norms that sum in vector
+//! lanes.
 
-use super::attention::fuse_bias_attentions;
-use super::bias_softmax::fuse_bias_softmaxes;
 use super::fold_if::{FoldedIf, fold_static_ifs};
-use super::layer_norm::use_last_axis_layer_norms;
-use super::pointwise_mlp::fuse_pointwise_mlps;
-use super::scatter::use_fast_scatters;
+use super::passes::Pass;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -58,11 +53,8 @@ pub struct OnnxModel {
     inputs: Vec<InputSpec>,
     output: String,
     folded: Vec<FoldedIf>,
-    fast_scatters: usize,
-    pointwise_mlps: usize,
-    bias_softmaxes: usize,
-    bias_attentions: usize,
-    layer_norms: usize,
+    /// Each pass with the number of places it rewrote, in the order run.
+    rewrites: Vec<(Pass, usize)>,
     plan: Arc<TypedRunnableModel>,
 }
 
@@ -73,11 +65,7 @@ impl std::fmt::Debug for OnnxModel {
             .field("inputs", &self.inputs)
             .field("output", &self.output)
             .field("folded", &self.folded)
-            .field("fast_scatters", &self.fast_scatters)
-            .field("pointwise_mlps", &self.pointwise_mlps)
-            .field("bias_softmaxes", &self.bias_softmaxes)
-            .field("bias_attentions", &self.bias_attentions)
-            .field("layer_norms", &self.layer_norms)
+            .field("rewrites", &self.rewrites)
             .finish()
     }
 }
@@ -119,11 +107,10 @@ impl OnnxModel {
             .and_then(|m| m.into_typed())
             .and_then(|m| m.into_decluttered())
             .map_err(cannot)?;
-        let fast_scatters = use_fast_scatters(&mut typed).map_err(cannot)?;
-        let pointwise_mlps = fuse_pointwise_mlps(&mut typed).map_err(cannot)?;
-        let bias_softmaxes = fuse_bias_softmaxes(&mut typed).map_err(cannot)?;
-        let bias_attentions = fuse_bias_attentions(&mut typed).map_err(cannot)?;
-        let layer_norms = use_last_axis_layer_norms(&mut typed).map_err(cannot)?;
+        let rewrites = Pass::ALL
+            .into_iter()
+            .map(|pass| Ok((pass, pass.run(&mut typed).map_err(cannot)?)))
+            .collect::<Result<Vec<_>, OnnxError>>()?;
         let typed = typed.into_optimized().map_err(cannot)?;
         let plan = typed
             .into_runnable()
@@ -133,11 +120,7 @@ impl OnnxModel {
             inputs,
             output,
             folded,
-            fast_scatters,
-            pointwise_mlps,
-            bias_softmaxes,
-            bias_attentions,
-            layer_norms,
+            rewrites,
             plan,
         })
     }
@@ -162,33 +145,12 @@ impl OnnxModel {
         &self.folded
     }
 
-    /// How many `ScatterND` nodes run as [`FastScatterNd`](super::scatter::FastScatterNd).
-    pub fn fast_scatters(&self) -> usize {
-        self.fast_scatters
-    }
-
-    /// How many chains of 1×1 convolutions run as one
-    /// [`PointwiseMlp`](super::pointwise_mlp::PointwiseMlp).
-    pub fn pointwise_mlps(&self) -> usize {
-        self.pointwise_mlps
-    }
-
-    /// How many `Softmax(x + bias)` run as one
-    /// [`BiasSoftmax`](super::bias_softmax::BiasSoftmax).
-    pub fn bias_softmaxes(&self) -> usize {
-        self.bias_softmaxes
-    }
-
-    /// How many of those softmaxes run inside one
-    /// [`BiasAttention`](super::attention::BiasAttention) with the products around them.
-    pub fn bias_attentions(&self) -> usize {
-        self.bias_attentions
-    }
-
-    /// How many layer norms run as
-    /// [`LastAxisLayerNorm`](super::layer_norm::LastAxisLayerNorm).
-    pub fn layer_norms(&self) -> usize {
-        self.layer_norms
+    /// How many places `pass` rewrote.
+    pub fn rewritten(&self, pass: Pass) -> usize {
+        self.rewrites
+            .iter()
+            .find(|(p, _)| *p == pass)
+            .map_or(0, |(_, n)| *n)
     }
 
     /// Checks that the inputs are exactly `expected` (name, channels), in order.
