@@ -22,6 +22,7 @@ pub mod pointwise_mlp;
 mod rewrite;
 pub mod runner;
 pub mod scatter;
+pub mod synthetic;
 #[cfg(test)]
 mod test_models;
 
@@ -29,6 +30,7 @@ pub use fold_if::{FoldedIf, fold_static_ifs};
 pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};
 pub use passes::Pass;
 pub use runner::{Batching, SequenceItem, plan_batches, profile_items, run_items};
+pub use synthetic::synthetic_items;
 
 /// What a model module (`ParTClassifier`, `SophonAK4`) says to the former `batch_size` key.
 pub const RENAMED_BATCH_SIZE: &str = "batch_size is now items_per_call: the events (jets) per \

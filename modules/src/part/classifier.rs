@@ -13,7 +13,7 @@
 //! and discriminants (never NaN) and are counted ([`ParTClassifier::events_without_particles`]).
 
 use super::event_features::{EVENT_PRODUCTS, PARTICLE_PRODUCTS};
-use crate::onnx::bench::synthetic_items;
+use crate::onnx::synthetic_items;
 use crate::onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use hh4b_framework::arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, Int32Array};
 use hh4b_framework::arrow::buffer::NullBuffer;
