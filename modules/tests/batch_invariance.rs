@@ -6,7 +6,7 @@
 mod common;
 
 use common::shared_model;
-use hh4b_modules::onnx::bench::synthetic_items;
+use hh4b_modules::onnx::synthetic_items;
 use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use std::path::{Path, PathBuf};
 

@@ -5,7 +5,6 @@
 //!
 //! Pure functions on numbers: no I/O except reading a yields file. See docs/STATISTICS.md.
 
-
 mod error;
 mod kappa;
 mod likelihood;
