@@ -5,8 +5,8 @@
 
 mod common;
 
-use common::{RepositoryCopy, hh4b_in, text};
-use hh4b_framework::arrow::array::{ArrayRef, BooleanArray, Float32Array, RecordBatch};
+use common::{RepositoryCopy, hh4b_in, text, write_columns};
+use hh4b_framework::arrow::array::{ArrayRef, BooleanArray, Float32Array};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -34,23 +34,16 @@ fn write_ntuple(path: &Path, rows: &[(bool, f32, f32, f32)]) {
     let f32s = |f: fn(&(bool, f32, f32, f32)) -> f32| -> ArrayRef {
         Arc::new(Float32Array::from(rows.iter().map(f).collect::<Vec<_>>()))
     };
-    let batch = RecordBatch::try_from_iter([
-        (
-            "jetfree",
-            Arc::new(BooleanArray::from(
-                rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-            )) as ArrayRef,
-        ),
-        ("d", f32s(|r| r.1)),
-        ("m1", f32s(|r| r.2)),
-        ("m2", f32s(|r| r.3)),
-    ])
-    .unwrap();
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    let file = std::fs::File::create(path).unwrap();
-    let mut writer = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None).unwrap();
-    writer.write(&batch).unwrap();
-    writer.close().unwrap();
+    let jetfree = BooleanArray::from(rows.iter().map(|r| r.0).collect::<Vec<_>>());
+    write_columns(
+        path,
+        vec![
+            ("jetfree", Arc::new(jetfree) as ArrayRef),
+            ("d", f32s(|r| r.1)),
+            ("m1", f32s(|r| r.2)),
+            ("m2", f32s(|r| r.3)),
+        ],
+    );
 }
 
 /// The main job's ntuples: zz4b a round Gaussian peak at (90, 90) GeV of width 8 GeV (and

@@ -3,24 +3,14 @@
 
 mod common;
 
-use common::{hh4b_in, text};
-use hh4b_framework::arrow::array::{ArrayRef, BooleanArray, Float32Array, Int32Array, RecordBatch};
+use common::{hh4b_in, text, write_columns};
+use hh4b_framework::arrow::array::{ArrayRef, BooleanArray, Float32Array, Int32Array};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// One ntuple row of the D against D_QCD test: jetfree, d, d_qcd, m1, m2.
 type Row = (bool, f32, f32, f32, f32);
-
-/// Writes one Parquet file of the named columns.
-fn write_columns(path: &Path, columns: Vec<(&str, ArrayRef)>) {
-    let batch = RecordBatch::try_from_iter(columns).unwrap();
-    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-    let file = std::fs::File::create(path).unwrap();
-    let mut writer = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None).unwrap();
-    writer.write(&batch).unwrap();
-    writer.close().unwrap();
-}
 
 fn bools<T>(rows: &[T], f: impl Fn(&T) -> bool) -> ArrayRef {
     Arc::new(BooleanArray::from(rows.iter().map(f).collect::<Vec<_>>()))

@@ -165,3 +165,13 @@ pub fn files_under(root: &Path) -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// Writes one Parquet file of the named columns.
+pub fn write_columns(path: &Path, columns: Vec<(&str, hh4b_framework::arrow::array::ArrayRef)>) {
+    let batch = hh4b_framework::arrow::array::RecordBatch::try_from_iter(columns).unwrap();
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let file = std::fs::File::create(path).unwrap();
+    let mut writer = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None).unwrap();
+    writer.write(&batch).unwrap();
+    writer.close().unwrap();
+}

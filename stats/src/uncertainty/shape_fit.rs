@@ -80,9 +80,8 @@ pub fn fit_qcd_shape(
     what: &str,
 ) -> Result<FittedShape<Background, 2>> {
     let centre = 0.5 * (region.min + region.max);
-    // Positive over the whole square (on the integration grid), as the study requires.
     let shape = |p: &[f64; 2]| {
-        let b = Background {
+        Some(Background {
             amplitude: 1.0,
             x_c: centre,
             y_c: centre,
@@ -90,9 +89,7 @@ pub fn fit_qcd_shape(
             s_y: p[0],
             l_x: p[1],
             l_y: p[1],
-        };
-        let lowest = integrate(|x, y| b.symmetric_value(x, y), region, &[]).min_in_square;
-        (lowest.0 > 0.0).then_some(b)
+        })
     };
     fit(
         points,
@@ -113,7 +110,8 @@ fn yield_in_square(points: &[MassPoint], region: &Region) -> f64 {
 }
 
 /// The fit itself: `shape(θ)` is the shape at θ, or `None` outside its domain, and
-/// `density` its value at a point.
+/// `density` its value at a point; a shape that is not positive over the whole square is
+/// outside the domain too.
 fn fit<S, const D: usize>(
     points: &[MassPoint],
     region: &Region,
@@ -154,8 +152,11 @@ fn fit<S, const D: usize>(
     let nll = |theta: &[f64; D]| -> Option<f64> {
         let s = shape(theta)?;
         let f = |x: f64, y: f64| density(&s, x, y);
-        let norm = integrate(&f, region, &[]).fit;
-        if !(norm > 0.0 && norm.is_finite()) {
+        // One pass over the grid gives the norm and whether the shape stays positive over
+        // the whole square, as the study requires of it.
+        let grid = integrate(&f, region, &[]);
+        let norm = grid.fit;
+        if !(norm > 0.0 && norm.is_finite() && grid.min_in_square.0 > 0.0) {
             return None;
         }
         let mut total = 0.0;
