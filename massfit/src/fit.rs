@@ -40,6 +40,12 @@ pub struct FitConfig {
     /// With several starts, each first runs this many optimiser steps; only the best one
     /// continues to `lm.max_iterations`.
     pub screen_iterations: usize,
+    /// Fit the secondary peak on every event. The estimate depends on it only through the
+    /// peak exchange, which needs it only when the primary lies outside [40, 200] GeV, so by
+    /// default it is fitted only then (and refitted after an exchange, as the paper does):
+    /// the same (m̂1, m̂2) at about half the cost. `true` fills [`MassFit::secondary`] for
+    /// every event, for studies of the residual structure.
+    pub secondary_always: bool,
 }
 
 impl Default for FitConfig {
@@ -55,6 +61,7 @@ impl Default for FitConfig {
             secondary_threshold: 0.05,
             secondary_start_sigmas: vec![5.0, 10.0, 20.0],
             screen_iterations: 15,
+            secondary_always: false,
         }
     }
 }
@@ -103,7 +110,8 @@ pub struct MassFit {
     pub primary: Option<Peak>,
     /// The background of the primary fit (absent for fallbacks).
     pub background: Option<Background>,
-    /// The secondary peak fitted to the masked residual, if one was found.
+    /// The secondary peak fitted to the masked residual, if one was fitted and found (see
+    /// [`FitConfig::secondary_always`]).
     pub secondary: Option<Peak>,
     /// Σ (model − residual)² of the secondary fit over the unmasked cells.
     pub secondary_chi2: Option<f64>,
@@ -151,7 +159,10 @@ pub fn fit(grid: &Grid, cfg: &FitConfig) -> MassFit {
         let zero_chi2 = data.iter().map(|d| d * d).sum();
         return MassFit::fallback(FitStatus::FitFailed, grid.max_bin(), zero_chi2);
     };
-    let mut secondary = fit_secondary(data, &primary, cfg);
+    let needs_secondary = cfg.secondary_always || !primary.peak.inside_window();
+    let mut secondary = needs_secondary
+        .then(|| fit_secondary(data, &primary, cfg))
+        .flatten();
     let mut exchanged = false;
     if let Some(sec) = secondary.filter(|s| !primary.peak.inside_window() && s.peak.inside_window())
     {

@@ -14,7 +14,9 @@ pub(crate) trait Residuals {
     fn n_residuals(&self) -> usize;
     /// Number of parameters.
     fn n_params(&self) -> usize;
-    /// Writes r(p) into `r` and, if given, ∂r/∂p row-major (residual × parameter) into `jac`.
+    /// Writes r(p) into `r` and, if given, ∂r/∂p into `jac` one parameter after another
+    /// (column k, ∂r/∂p_k for every residual, at `k * n_residuals`): JᵀJ is then dot
+    /// products of contiguous columns.
     fn eval(&self, p: &[f64], r: &mut [f64], jac: Option<&mut [f64]>);
 }
 
@@ -30,6 +32,12 @@ pub struct LmConfig {
     pub xtol: f64,
     /// Stop when the largest free gradient component falls below this (relative to χ²).
     pub gtol: f64,
+    /// Stop when the last `stall_steps` accepted steps together lowered χ² by less than this
+    /// fraction. In a flat valley (tails against widths) every step can still pass `ftol`
+    /// while the centres move by thousandths of a GeV for a hundred steps. 0 disables.
+    pub stall_ftol: f64,
+    /// Accepted steps over which `stall_ftol` is measured.
+    pub stall_steps: usize,
 }
 
 impl Default for LmConfig {
@@ -39,6 +47,8 @@ impl Default for LmConfig {
             ftol: 1e-8,
             xtol: 1e-8,
             gtol: 1e-8,
+            stall_ftol: 1e-5,
+            stall_steps: 10,
         }
     }
 }
@@ -100,6 +110,7 @@ pub(crate) fn minimize(
     let mut nu = 2.0;
     let mut converged = false;
     let mut iterations = 0;
+    let mut stall = StallWindow::new(cfg.stall_steps);
 
     'outer: while iterations < cfg.max_iterations {
         normal_equations(&jac, &r, m, n, &mut normal, &mut grad);
@@ -159,7 +170,7 @@ pub(crate) fn minimize(
                     // scipy's rules: a small gain counts only when the model was trustworthy.
                     let small_gain = actual <= cfg.ftol * chi2 && rho > 0.25;
                     let small_step =
-                        (0..n).all(|k| step[k].abs() <= cfg.xtol * (p[k].abs() + cfg.xtol));
+                        dot(&step, &step).sqrt() <= cfg.xtol * (cfg.xtol + dot(&p, &p).sqrt());
                     std::mem::swap(&mut p, &mut trial);
                     std::mem::swap(&mut r, &mut r_trial);
                     std::mem::swap(&mut jac, &mut jac_trial);
@@ -167,7 +178,8 @@ pub(crate) fn minimize(
                     let shrink = 1.0 - (2.0 * rho.clamp(0.0, 1.0) - 1.0).powi(3);
                     lambda = (lambda * shrink.max(1.0 / 3.0)).max(1e-12);
                     nu = 2.0;
-                    if small_gain || small_step {
+                    let stalled = stall.push(chi2) < cfg.stall_ftol * chi2;
+                    if small_gain || small_step || stalled {
                         converged = true;
                         break 'outer;
                     }
@@ -193,12 +205,55 @@ pub(crate) fn minimize(
     })
 }
 
+/// χ² after each of the last `steps` accepted steps, for the stall rule.
+struct StallWindow {
+    history: Vec<f64>,
+    next: usize,
+}
+
+impl StallWindow {
+    fn new(steps: usize) -> Self {
+        Self {
+            history: vec![f64::INFINITY; steps],
+            next: 0,
+        }
+    }
+
+    /// Records an accepted step's χ²; returns the decrease over the window (infinite until
+    /// the window has filled, and always without a window).
+    fn push(&mut self, chi2: f64) -> f64 {
+        let Some(oldest) = self.history.get_mut(self.next) else {
+            return f64::INFINITY;
+        };
+        let decrease = *oldest - chi2;
+        *oldest = chi2;
+        self.next = (self.next + 1) % self.history.len();
+        decrease
+    }
+}
+
 fn sum_sq(r: &[f64]) -> f64 {
     dot(r, r)
 }
 
+/// a · b with eight partial sums, which the compiler keeps in vector registers (a single
+/// running sum is a chain of dependent additions it may not reorder).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    const LANES: usize = 8;
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let mut acc = [0.0; LANES];
+    for (x, y) in ca.zip(cb) {
+        for lane in 0..LANES {
+            acc[lane] += x[lane] * y[lane];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
 }
 
 /// δᵀAδ for the symmetric n × n matrix `a`.
@@ -206,23 +261,16 @@ fn quad(a: &[f64], d: &[f64], n: usize) -> f64 {
     (0..n).map(|k| d[k] * dot(&a[k * n..(k + 1) * n], d)).sum()
 }
 
-/// JᵀJ (upper triangle, then mirrored) and the half-gradient Jᵀr.
+/// JᵀJ and the half-gradient Jᵀr from the parameter-major Jacobian (m residuals, n
+/// parameters).
 fn normal_equations(jac: &[f64], r: &[f64], m: usize, n: usize, a: &mut [f64], g: &mut [f64]) {
-    a.fill(0.0);
-    g.fill(0.0);
-    for (row, &res) in jac.chunks_exact(n).zip(r).take(m) {
-        for k in 0..n {
-            let jk = row[k];
-            g[k] += jk * res;
-            // Row k of the upper triangle: a[k][l] += J_k J_l for l ≥ k (vectorises).
-            for (acc, &jl) in a[k * n + k..(k + 1) * n].iter_mut().zip(&row[k..]) {
-                *acc += jk * jl;
-            }
-        }
-    }
+    let column = |k: usize| &jac[k * m..(k + 1) * m];
     for k in 0..n {
-        for l in 0..k {
-            a[k * n + l] = a[l * n + k];
+        g[k] = dot(column(k), r);
+        for l in k..n {
+            let v = dot(column(k), column(l));
+            a[k * n + l] = v;
+            a[l * n + k] = v;
         }
     }
 }
@@ -299,9 +347,10 @@ mod tests {
                 r[k] = p[0] * (-p[1] * t).exp() - self.y[k];
             }
             if let Some(j) = jac {
+                let m = self.t.len();
                 for (k, &t) in self.t.iter().enumerate() {
-                    j[2 * k] = (-p[1] * t).exp();
-                    j[2 * k + 1] = -p[0] * t * (-p[1] * t).exp();
+                    j[k] = (-p[1] * t).exp();
+                    j[m + k] = -p[0] * t * (-p[1] * t).exp();
                 }
             }
         }

@@ -246,28 +246,24 @@ impl Residuals for GridProblem<'_> {
     }
 
     fn eval(&self, p: &[f64], r: &mut [f64], mut jac: Option<&mut [f64]>) {
-        let n = self.n_params();
+        let (m, n) = (self.cells.len(), self.n_params());
         let (peak, background) = self.terms(p);
+        let mut grad = [0.0; PEAK_PARAMS + BACKGROUND_PARAMS];
+        let grad = &mut grad[..n];
         for (row, &cell) in self.cells.iter().enumerate() {
             let weight = if cell / GRID_SIZE == cell % GRID_SIZE {
                 1.0
             } else {
                 std::f64::consts::SQRT_2
             };
-            let mut grad = jac.as_deref_mut().map(|j| {
-                let g = &mut j[row * n..(row + 1) * n];
-                g.fill(0.0);
-                g
-            });
-            let value = cell_value(
-                peak.as_ref(),
-                background.as_ref(),
-                cell,
-                grad.as_deref_mut(),
-            );
+            grad.fill(0.0);
+            let wanted = jac.is_some().then_some(&mut *grad);
+            let value = cell_value(peak.as_ref(), background.as_ref(), cell, wanted);
             r[row] = weight * (value - self.target[cell]);
-            if let Some(g) = grad {
-                g.iter_mut().for_each(|x| *x *= weight);
+            if let Some(jac) = jac.as_deref_mut() {
+                for (k, &g) in grad.iter().enumerate() {
+                    jac[k * m + row] = weight * g;
+                }
             }
         }
     }
@@ -445,7 +441,7 @@ mod tests {
             problem.eval(&down, &mut rd, None);
             for row in 0..rows {
                 let num = (ru[row] - rd[row]) / (2.0 * h);
-                let ana = jac[row * n + k];
+                let ana = jac[k * rows + row];
                 assert!(
                     (num - ana).abs() < 1e-6 + 1e-4 * ana.abs(),
                     "param {k} row {row}"

@@ -114,10 +114,18 @@ fn double_peak_primary_and_secondary() {
     let weak = peak(0.025, 125.0, 128.0, 9.0, 9.0, 0.0);
     let grid = synthetic(&[strong, weak], 0.005, 31);
     assert_recovered(&grid, (95.0, 160.0), 2.0);
-    let res = fit(&grid, &FitConfig::default());
+    let always = FitConfig {
+        secondary_always: true,
+        ..FitConfig::default()
+    };
+    let res = fit(&grid, &always);
     let sec = res
         .secondary
         .expect("the weaker peak is found in the residual");
+    // By default stage two runs only when an exchange could need it: same estimate.
+    let lazy = fit(&grid, &FitConfig::default());
+    assert!(lazy.secondary.is_none() && !lazy.exchanged);
+    assert_eq!((lazy.m1, lazy.m2, lazy.chi2), (res.m1, res.m2, res.chi2));
     let (s1, s2) = sec.folded_centre();
     assert!(
         (s1 - 125.0).abs() < 4.0 && (s2 - 128.0).abs() < 4.0,
@@ -176,4 +184,53 @@ fn degenerate_inputs_return_a_status() {
     assert_eq!(fit_scores(&[], &cfg).status, FitStatus::InvalidScores);
     let huge = fit_scores(&[f32::MAX; 136], &cfg);
     assert!(finite(&huge));
+}
+
+#[test]
+fn smooth_grids_converge_within_the_budget() {
+    // Peaks anywhere in the window, round or elongated, rotated, with random tails, on the
+    // flat background and without noise: the fit should end on a stopping rule, not the cap.
+    let mut rng = SmallRng::seed_from_u64(2508_15048);
+    let n = 200;
+    let (mut capped, mut errors) = (0, Vec::with_capacity(n));
+    for seed in 0..n {
+        let (a, b) = (rng.random_range(40.0..200.0), rng.random_range(40.0..200.0));
+        let truth = Peak {
+            tails: Tails {
+                alpha_lo: rng.random_range(1.0..2.5),
+                n_lo: rng.random_range(2.0..8.0),
+                alpha_hi: rng.random_range(1.0..2.5),
+                n_hi: rng.random_range(2.0..8.0),
+            },
+            ..peak(
+                0.05,
+                a,
+                b,
+                rng.random_range(4.0..30.0),
+                rng.random_range(4.0..30.0),
+                rng.random_range(-0.4..0.4),
+            )
+        };
+        let res = fit(
+            &synthetic(&[truth], 0.0, seed as u64),
+            &FitConfig::default(),
+        );
+        assert!(!res.status.is_fallback(), "{truth:?}: {res:?}");
+        capped += usize::from(res.status == FitStatus::MaxIterations);
+        errors.push((res.m1 - a.min(b)).abs().max((res.m2 - a.max(b)).abs()));
+    }
+    errors.sort_by(f64::total_cmp);
+    println!(
+        "{capped}/{n} at the iteration cap; |Δm| median {:.3}, 95% {:.3} GeV",
+        errors[n / 2],
+        errors[n * 95 / 100]
+    );
+    assert!(
+        capped * 100 <= n,
+        "{capped} of {n} fits reached the iteration cap"
+    );
+    assert!(
+        errors[n / 2] < 0.05 && errors[n * 95 / 100] < 0.5,
+        "{errors:?}"
+    );
 }
