@@ -13,6 +13,7 @@ pub mod multiplicity;
 pub mod onnx;
 pub mod part;
 pub mod plot;
+pub mod scalar_pt_sum;
 pub mod trigger;
 
 use hh4b_framework::Registry;
@@ -26,6 +27,7 @@ pub fn registry() -> Registry {
     r.add_source::<io::ToySource>();
     r.add_producer::<multiplicity::Multiplicity>();
     r.add_producer::<boost_proxy::BoostProxy>();
+    r.add_producer::<scalar_pt_sum::ScalarPtSum>();
     r.add_producer::<jets::AntiKt>();
     r.add_producer::<jets::CambridgeAachen>();
     r.add_producer::<jets::Kt>();
