@@ -103,3 +103,32 @@ fn boosted_baseline_keeps_two_heavy_fatjets_and_scores_their_subjet_tags() {
     assert!((2..=40).contains(&n), "{row:?}");
     assert_eq!(row[1..], ["2", "true", "true"], "{row:?}");
 }
+
+#[test]
+fn the_scalar_pt_sum_cut_ahead_of_ak8_loses_no_boosted_trigger_event() {
+    let out = run_config("tests/configs/boosted_prefilter.toml", &[]);
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
+            .unwrap();
+    let path = |name: &str| {
+        report["paths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    let (every, prefiltered) = (path("every_event"), path("prefiltered"));
+    // The prefiltered path's events are a subset of the other's (same trigger after one more
+    // cut), so equal counts are equal sets.
+    let passed = every["passed"].as_u64().unwrap();
+    assert!(passed >= 10, "the boosted trigger passed {passed} events");
+    assert_eq!(prefiltered["passed"].as_u64().unwrap(), passed);
+    let cut = &prefiltered["modules"][1];
+    assert_eq!(cut["label"], "ht_reachable");
+    assert!(
+        cut["failed"].as_u64().unwrap() > 100,
+        "the cut should spare the clustering of many events: {cut}"
+    );
+}
