@@ -8,10 +8,9 @@
 //! count of all b hadrons is a product too, for the paper's selection of QCD with exactly four.
 
 use hh4b_framework::arrow::array::{ArrayRef, Float32Array, Int32Array};
-use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type};
+use hh4b_framework::arrow::datatypes::{DataType, Float32Type};
 use hh4b_framework::{
-    BuildContext, ColumnSpec, ColumnType, Configurable, EventBatch, ModuleError, Producer,
-    ProductSpec,
+    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec, list_of,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -76,12 +75,8 @@ impl Configurable for BoostProxy {
 
 impl Producer for BoostProxy {
     fn consumes(&self) -> Vec<ColumnSpec> {
-        let list = DataType::List(Arc::new(Field::new("item", DataType::Float32, true)));
         [&self.px, &self.py]
-            .map(|name| ColumnSpec {
-                name: name.clone(),
-                ty: ColumnType::Exact(list.clone()),
-            })
+            .map(|name| ColumnSpec::exact(name, list_of(DataType::Float32)))
             .into()
     }
 

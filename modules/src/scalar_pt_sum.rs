@@ -8,10 +8,9 @@
 //! (the boosted trigger's HT > 800 GeV needs the sum above 800 GeV).
 
 use hh4b_framework::arrow::array::{ArrayRef, Float64Array};
-use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type};
+use hh4b_framework::arrow::datatypes::{DataType, Float32Type};
 use hh4b_framework::{
-    BuildContext, ColumnSpec, ColumnType, Configurable, EventBatch, ModuleError, Producer,
-    ProductSpec,
+    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec, list_of,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -57,12 +56,8 @@ impl Configurable for ScalarPtSum {
 
 impl Producer for ScalarPtSum {
     fn consumes(&self) -> Vec<ColumnSpec> {
-        let list = DataType::List(Arc::new(Field::new("item", DataType::Float32, true)));
         [&self.px, &self.py]
-            .map(|name| ColumnSpec {
-                name: name.clone(),
-                ty: ColumnType::Exact(list.clone()),
-            })
+            .map(|name| ColumnSpec::exact(name, list_of(DataType::Float32)))
             .into()
     }
 
