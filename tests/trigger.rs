@@ -12,16 +12,7 @@ fn trigger_config_reports_a_consistent_cut_flow() {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
             .unwrap();
-    let passed = |name: &str| {
-        report["paths"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|p| p["name"] == name)
-            .unwrap()["passed"]
-            .as_u64()
-            .unwrap()
-    };
+    let passed = |name: &str| path(&report, name)["passed"].as_u64().unwrap();
     let (four_jet, three_b, two_b) = (passed("p4j"), passed("p4j3b"), passed("p4j2b"));
     assert!(four_jet > 20, "4j passed {four_jet} of 300 hh4b events");
     assert!(three_b <= four_jet && two_b <= four_jet);
@@ -38,6 +29,16 @@ fn trigger_config_reports_a_consistent_cut_flow() {
     let sophon = &report["paths"][2]["modules"][2];
     assert_eq!(sophon["label"], "sophon");
     assert_eq!(sophon["visited"].as_u64().unwrap(), four_jet);
+}
+
+/// The TrigReport entry of the path `name`.
+fn path<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    report["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no path '{name}' in the TrigReport"))
 }
 
 /// The first result row of `sql` over the Parquet file `ntuple` (table `events`), as fields.
@@ -110,16 +111,7 @@ fn the_scalar_pt_sum_cut_ahead_of_ak8_loses_no_boosted_trigger_event() {
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.path().join("trig_report.json")).unwrap())
             .unwrap();
-    let path = |name: &str| {
-        report["paths"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|p| p["name"] == name)
-            .unwrap()
-            .clone()
-    };
-    let (every, prefiltered) = (path("every_event"), path("prefiltered"));
+    let (every, prefiltered) = (path(&report, "every_event"), path(&report, "prefiltered"));
     // The prefiltered path's events are a subset of the other's (same trigger after one more
     // cut), so equal counts are equal sets.
     let passed = every["passed"].as_u64().unwrap();

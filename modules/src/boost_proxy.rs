@@ -7,10 +7,11 @@
 //! `n_leading` highest-pT b hadrons, so that the proxy means the same for every process. The
 //! count of all b hadrons is a product too, for the paper's selection of QCD with exactly four.
 
+use crate::transverse_momenta::TransverseMomenta;
 use hh4b_framework::arrow::array::{ArrayRef, Float32Array, Int32Array};
-use hh4b_framework::arrow::datatypes::{DataType, Float32Type};
+use hh4b_framework::arrow::datatypes::DataType;
 use hh4b_framework::{
-    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec, list_of,
+    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -48,8 +49,7 @@ fn default_n_leading() -> usize {
 /// the largest pT of a pair of its `n_leading` highest-pT b hadrons; null with fewer than two).
 #[derive(Debug)]
 pub struct BoostProxy {
-    px: String,
-    py: String,
+    momenta: TransverseMomenta,
     n_leading: usize,
 }
 
@@ -66,8 +66,11 @@ impl Configurable for BoostProxy {
             )));
         }
         Ok(BoostProxy {
-            px: p.px,
-            py: p.py,
+            momenta: TransverseMomenta {
+                px: p.px,
+                py: p.py,
+                objects: "b hadrons",
+            },
             n_leading: p.n_leading,
         })
     }
@@ -75,9 +78,7 @@ impl Configurable for BoostProxy {
 
 impl Producer for BoostProxy {
     fn consumes(&self) -> Vec<ColumnSpec> {
-        [&self.px, &self.py]
-            .map(|name| ColumnSpec::exact(name, list_of(DataType::Float32)))
-            .into()
+        self.momenta.consumes()
     }
 
     fn produces(&self) -> Vec<ProductSpec> {
@@ -88,33 +89,10 @@ impl Producer for BoostProxy {
     }
 
     fn produce(&self, events: &EventBatch) -> Result<Vec<ArrayRef>, ModuleError> {
-        let px = events.jagged::<Float32Type>(&self.px)?;
-        let py = events.jagged::<Float32Type>(&self.py)?;
-        let mut counts = Vec::with_capacity(px.len());
-        let mut pt_max = Vec::with_capacity(px.len());
-        for (row, (x, y)) in px.iter().zip(py.iter()).enumerate() {
-            if x.len() != y.len() {
-                return Err(ModuleError::event(
-                    row,
-                    format!(
-                        "{} has {} b hadrons, {} has {}",
-                        self.px,
-                        x.len(),
-                        self.py,
-                        y.len()
-                    ),
-                ));
-            }
-            if let Some(i) = x.iter().chain(y).position(|v| !v.is_finite()) {
-                let (column, entry) = match i < x.len() {
-                    true => (&self.px, i),
-                    false => (&self.py, i - x.len()),
-                };
-                return Err(ModuleError::event(
-                    row,
-                    format!("{column}[{entry}] is not a finite number"),
-                ));
-            }
+        let momenta = self.momenta.per_event(events)?;
+        let mut counts = Vec::with_capacity(momenta.len());
+        let mut pt_max = Vec::with_capacity(momenta.len());
+        for (x, y) in momenta {
             counts.push(x.len() as i32);
             pt_max.push(largest_pair_pt(x, y, self.n_leading));
         }

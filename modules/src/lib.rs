@@ -14,6 +14,7 @@ pub mod onnx;
 pub mod part;
 pub mod plot;
 pub mod scalar_pt_sum;
+mod transverse_momenta;
 pub mod trigger;
 
 use hh4b_framework::Registry;

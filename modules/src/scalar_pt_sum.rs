@@ -7,10 +7,11 @@
 //! later HT or jet-pT requirement, and spares the clustering on the events that cannot pass
 //! (the boosted trigger's HT > 800 GeV needs the sum above 800 GeV).
 
+use crate::transverse_momenta::TransverseMomenta;
 use hh4b_framework::arrow::array::{ArrayRef, Float64Array};
-use hh4b_framework::arrow::datatypes::{DataType, Float32Type};
+use hh4b_framework::arrow::datatypes::DataType;
 use hh4b_framework::{
-    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec, list_of,
+    BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec,
 };
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -40,8 +41,7 @@ fn default_py() -> String {
 /// precision from the same momenta the clustering reads (0 for an event without particles).
 #[derive(Debug)]
 pub struct ScalarPtSum {
-    px: String,
-    py: String,
+    momenta: TransverseMomenta,
 }
 
 impl Configurable for ScalarPtSum {
@@ -50,15 +50,18 @@ impl Configurable for ScalarPtSum {
     type Params = ScalarPtSumParams;
 
     fn build(p: ScalarPtSumParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
-        Ok(ScalarPtSum { px: p.px, py: p.py })
+        let momenta = TransverseMomenta {
+            px: p.px,
+            py: p.py,
+            objects: "particles",
+        };
+        Ok(ScalarPtSum { momenta })
     }
 }
 
 impl Producer for ScalarPtSum {
     fn consumes(&self) -> Vec<ColumnSpec> {
-        [&self.px, &self.py]
-            .map(|name| ColumnSpec::exact(name, list_of(DataType::Float32)))
-            .into()
+        self.momenta.consumes()
     }
 
     fn produces(&self) -> Vec<ProductSpec> {
@@ -66,37 +69,12 @@ impl Producer for ScalarPtSum {
     }
 
     fn produce(&self, events: &EventBatch) -> Result<Vec<ArrayRef>, ModuleError> {
-        let px = events.jagged::<Float32Type>(&self.px)?;
-        let py = events.jagged::<Float32Type>(&self.py)?;
-        let mut sums = Vec::with_capacity(px.len());
-        for (row, (x, y)) in px.iter().zip(py.iter()).enumerate() {
-            if x.len() != y.len() {
-                let message = format!(
-                    "{} has {} particles, {} has {}",
-                    self.px,
-                    x.len(),
-                    self.py,
-                    y.len()
-                );
-                return Err(ModuleError::event(row, message));
-            }
-            let sum: f64 = x
-                .iter()
-                .zip(y)
-                .map(|(&x, &y)| f64::from(x).hypot(f64::from(y)))
-                .sum();
-            if !sum.is_finite() {
-                let column = match x.iter().all(|v| v.is_finite()) {
-                    true => &self.py,
-                    false => &self.px,
-                };
-                return Err(ModuleError::event(
-                    row,
-                    format!("{column} holds a value that is not a finite number"),
-                ));
-            }
-            sums.push(sum);
-        }
+        let sums: Vec<f64> = (self.momenta.per_event(events)?.into_iter())
+            .map(|(x, y)| {
+                let pt = |(&x, &y): (&f32, &f32)| f64::from(x).hypot(f64::from(y));
+                x.iter().zip(y).map(pt).sum()
+            })
+            .collect();
         Ok(vec![Arc::new(Float64Array::from(sums))])
     }
 }
