@@ -177,16 +177,21 @@ class MassParT(nn.Module):
         boson = torch.sigmoid(boson_logits) * mask[:, 0]  # [N, P]
         pt, eta, direction = angles(vectors[:, 0], vectors[:, 1], vectors[:, 2])
         cos_dphi = torch.bmm(direction, direction.transpose(1, 2))
-        dr2 = (eta[:, :, None] - eta[:, None, :]) ** 2 + 2.0 * (1.0 - cos_dphi)  # [N, P, P]
+        # clamped: a particle's distance to itself is rounding noise of either sign
+        dr2 = ((eta[:, :, None] - eta[:, None, :]) ** 2 + 2.0 * (1.0 - cos_dphi)).clamp(min=0.0)  # [N, P, P]
         score = boson * pt
+        slots = torch.arange(score.shape[1], device=score.device)
         anchor_logits = []
         for _ in range(N_CLUSTERS):
-            # the anchor as a one-hot row (ties, of measure zero, would add up): no gather in
-            # the exported graph
-            anchor = (score == score.amax(dim=1, keepdim=True)).to(score.dtype).detach()
+            # the anchor as a one-hot row (no gather in the exported graph); ties (an event
+            # with fewer than four particles once its anchors score exactly 0) go to the first
+            # slot, so every runtime and every padding picks the same one
+            first = score.argmax(dim=1, keepdim=True)
+            anchor = (slots[None, :] == first).to(score.dtype).detach()
             d2 = torch.bmm(anchor[:, None, :], dr2)[:, 0]
             anchor_logits.append(-d2 / self.tau() ** 2)
-            score = score * (1.0 - torch.exp(-d2 / (2.0 * ANCHOR_RADIUS**2)))
+            # a chosen anchor scores exactly 0, not 1 - exp(-noise)
+            score = score * (1.0 - anchor) * (1.0 - torch.exp(-d2 / (2.0 * ANCHOR_RADIUS**2)))
         w = torch.softmax(torch.stack(anchor_logits, dim=2), dim=2) * (boson**2)[:, :, None]  # [N, P, 4]
         return torch.bmm(vectors, w).transpose(1, 2), w
 
