@@ -5,7 +5,7 @@ training steps (forward, the training losses, backward, AdamW), matmul FLOP per 
 that makes, and a profile of where the time goes.
 
     .venv/bin/python training/bench_part_training.py [--threads 1] [--batch-size 128] \
-        [--peak-gflops 64] [--data /tmp/hh4b-train/part2/train_h1h2.npz]
+        [--peak-gflops 64] [--data /tmp/hh4b-train/part3/train_h1h2.npz]
 
 --peak-gflops is one core's float32 peak (AVX2 with two FMA units: 32 FLOP per cycle, so 64
 at 2 GHz); the fraction is of threads x that.
@@ -32,7 +32,7 @@ def main():
     ap.add_argument("--batch-size", type=int, default=128)
     ap.add_argument("--steps", type=int, default=6)
     ap.add_argument("--peak-gflops", type=float, default=64.0)
-    ap.add_argument("--data", default="/tmp/hh4b-train/part2/train_h1h2.npz")
+    ap.add_argument("--data", default="/tmp/hh4b-train/part3/train_h1h2.npz")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)

@@ -3,7 +3,7 @@
 of training/part_tensors.py's .npz), assigned to the two bosons by the toy's truth, against the
 gen masses. No model is involved: a perfect assignment can do no better than this.
 
-    .venv/bin/python training/part_ceiling.py /tmp/hh4b-train/part2/test_h1h2.npz ...
+    .venv/bin/python training/part_ceiling.py /tmp/hh4b-train/part3/test_h1h2.npz ...
 """
 
 import sys

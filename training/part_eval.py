@@ -3,7 +3,7 @@
 onnxruntime, one model or the average of several (as the ParTClassifier ensemble):
 
     .venv/bin/python training/part_eval.py models/part_toy_seed1.onnx [more.onnx ...] \
-        [--data /tmp/hh4b-train/part2] [--json out.json]
+        [--data /tmp/hh4b-train/part3] [--json out.json]
 
 Prints AUC of D (h1h2 vs QCD, vs ttbar), and for h1h2, toy hh4b and toy zz4b the max-bin and
 score-weighted mean (m_lo, m_hi): medians, half the central 68 % of their distance to the gen
@@ -11,6 +11,7 @@ masses, and their correlation with the gen masses (h1h2).
 """
 
 import argparse
+import glob
 import json
 import sys
 from pathlib import Path
@@ -47,7 +48,7 @@ def main():
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("models", nargs="+")
-    ap.add_argument("--data", default="/tmp/hh4b-train/part2")
+    ap.add_argument("--data", default="/tmp/hh4b-train/part3")
     ap.add_argument("--json")
     args = ap.parse_args()
     opts = ort.SessionOptions()
@@ -56,9 +57,16 @@ def main():
     res = {"models": args.models}
     p, gen = {}, {}
     for proc in ("h1h2", "qcd", "ttbar", "hh4b", "zz4b"):
-        with np.load(f"{args.data}/test_{proc}.npz") as z:
-            p[proc] = scores(sessions, z)
-            gen[proc] = np.sort(np.stack([z["gen_higgs1_mass"], z["gen_higgs2_mass"]], 1), 1)
+        # test_PROC.npz and its further parts test_PROC_2.npz, ...
+        files = sorted(glob.glob(f"{args.data}/test_{proc}.npz") + glob.glob(f"{args.data}/test_{proc}_*.npz"))
+        if not files:
+            sys.exit(f"no test_{proc}.npz in {args.data}")
+        ps, gens = [], []
+        for f in files:
+            with np.load(f) as z:
+                ps.append(scores(sessions, z))
+                gens.append(np.sort(np.stack([z["gen_higgs1_mass"], z["gen_higgs2_mass"]], 1), 1))
+        p[proc], gen[proc] = np.concatenate(ps), np.concatenate(gens)
     d = {k: v[:, :N_MASS].sum(1) for k, v in p.items()}
     res["auc_d_h1h2_vs_qcd"] = auc(d["h1h2"], d["qcd"])
     res["auc_d_h1h2_vs_ttbar"] = auc(d["h1h2"], d["ttbar"])

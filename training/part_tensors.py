@@ -5,7 +5,7 @@ builds), the 138-class label, the gen masses, and each particle's truth (from
 `gen_part_parton` and `gen_parton_mother`, training only): the boson's decay quark it comes
 from, and the boson.
 
-    .venv/bin/python training/part_tensors.py /tmp/hh4b-train/part2/train_h1h2.parquet ...
+    .venv/bin/python training/part_tensors.py /tmp/hh4b-train/part3/train_h1h2.parquet ...
 
 writes NAME.npz next to each NAME.parquet (skipped when it is newer than the Parquet file).
 Arrays: pf_features [N, 19, 128], pf_vectors [N, 4, 128], pf_mask [N, 1, 128] (float32),

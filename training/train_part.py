@@ -92,7 +92,15 @@ class TrainingData:
         self.weights = w.float()
         self.n_train = len(label)
 
+    def to(self, device):
+        """Every array on `device` (a GPU holds the whole set; batches are then slices of it)."""
+        self.val = {k: v.to(device) for k, v in self.val.items()}
+        self.train = {k: v.to(device) for k, v in self.train.items()}
+        self.weights = self.weights.to(device)
+        return self
+
     def batch(self, idx):
+        idx = idx.to(self.weights.device)
         return {k: v[idx] for k, v in self.train.items()}, self.weights[idx]
 
 
@@ -138,9 +146,10 @@ def validate(model, data, max_events=4000):
             out["real"].append(energy.sum(1))
             # the masses of the most probable pairing
             best = log_weights.argmax(1)
-            out["m"].append(masses[torch.arange(len(best)), best])
+            out["m"].append(masses[torch.arange(len(best), device=best.device), best])
     model.train()
-    cat = {k: torch.cat(x).numpy() for k, x in out.items()}
+    cat = {k: torch.cat(x).cpu().numpy() for k, x in out.items()}
+    v = {k: t.cpu() for k, t in v.items()}
     label = v["truth_label"].numpy()
     sig, qcd, other = label < N_MASS, label == N_MASS, label == N_MASS + 1
     gen = np.stack([v["gen_higgs1_mass"].numpy(), v["gen_higgs2_mass"].numpy()], 1)[sig]
@@ -171,6 +180,19 @@ def auc(pos, neg):
     _, inv, cnt = np.unique(s, return_inverse=True, return_counts=True)
     ranks = np.bincount(inv, ranks)[inv] / cnt[inv]
     return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2) / (len(pos) * len(neg)))
+
+
+def device_name(device):
+    """The device a run trained on, as its log records it."""
+    import torch
+
+    return torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
+
+
+def default_device():
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
 
 
 def provenance():
@@ -213,8 +235,13 @@ def train(args):
     ckpt = Checkpoint(args.seed)
     state = ckpt.load()
     torch.manual_seed(args.seed)
-    model = MassParT()
-    ema = MassParT()
+    device = torch.device(args.device)
+    if device.type == "cuda":
+        # TF32 products: the float32 model's numbers, at tensor-core speed
+        torch.backends.cuda.matmul.allow_tf32 = True
+        torch.backends.cudnn.allow_tf32 = True
+    model = MassParT().to(device)
+    ema = MassParT().to(device)
     decay, no_decay = [], []
     for name, p in model.named_parameters():
         (no_decay if name in model.no_weight_decay() or p.ndim < 2 else decay).append(p)
@@ -239,7 +266,7 @@ def train(args):
         ema.load_state_dict(model.state_dict())
     for p in ema.parameters():
         p.requires_grad_(False)
-    data = TrainingData(args.data, args.max_cell_weight)
+    data = TrainingData(args.data, args.max_cell_weight).to(device)
     print(f"{data.n_train} training events from {len(data.files)} files")
 
     def save():
@@ -249,7 +276,7 @@ def train(args):
 
     run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
            "init_from": args.init_from and Path(args.init_from).name,
-           "threads": args.threads, **provenance()}
+           "threads": args.threads, "device": device_name(device), **provenance()}
     t_start = last_ckpt = last_val = time.time()
     t_steps, n_steps = 0.0, 0
     running = {"nll": 0.0, "particle": 0.0, "n": 0}
@@ -331,7 +358,7 @@ def export(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, required=True)
-    ap.add_argument("--data", default="/tmp/hh4b-train/part2")
+    ap.add_argument("--data", default="/tmp/hh4b-train/part3")
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--batch-size", type=int, default=128)
     ap.add_argument("--lr", type=float, default=2e-3)
@@ -340,11 +367,13 @@ def main():
     ap.add_argument("--max-cell-weight", type=float, default=20.0)
     ap.add_argument("--validate-minutes", type=float, default=10.0)
     ap.add_argument("--checkpoint-minutes", type=float, default=10.0)
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=1, help="CPU threads of torch")
+    ap.add_argument("--device", help="cpu or cuda (default: cuda when torch sees a GPU)")
     ap.add_argument("--init-from", help="start a new checkpoint from the matching weights of this one (a changed head)")
     ap.add_argument("--stages", default="train,export")
     args = ap.parse_args()
     set_threads(args.threads)
+    args.device = args.device or default_device()
     stages = args.stages.split(",")
     if "train" in stages:
         train(args)
