@@ -8,8 +8,8 @@ use hh4b_framework::anchors::absolute;
 use hh4b_framework::report::Table;
 use hh4b_plot::{Axis, LineChart, Marker, Series, line_chart};
 use hh4b_stats::uncertainty::{
-    DEFAULT_ZZ_START, FittedShape, QCD_PARAMETERS, UncertaintyStudy, ZZ_PARAMETERS, fit_qcd_shape,
-    fit_zz_shape,
+    CountedIn, DEFAULT_ZZ_START, FittedShape, QCD_PARAMETERS, UncertaintyStudy, ZZ_PARAMETERS,
+    fit_qcd_shape, fit_zz_shape,
 };
 use hh4b_stats::{
     CountingLikelihood, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel, YieldTable,
@@ -68,6 +68,9 @@ pub enum StatsCommand {
         /// `hh4b stats uncertainty` computes them) unless --sig-unc / --bkg-unc are given.
         #[arg(long, conflicts_with = "scheme")]
         study: Option<PathBuf>,
+        /// Number of toys of the --study (default: the study file's).
+        #[arg(long, requires = "study")]
+        toys: Option<usize>,
         /// The job output directory a study with [ntuple] reads (`{out}` of its samples file).
         #[arg(long, default_value = DEFAULT_STUDY_OUT)]
         out: PathBuf,
@@ -122,12 +125,13 @@ pub fn execute(command: StatsCommand) -> Result<()> {
             points,
             plot,
             study,
+            toys,
             out,
         } => {
             let table = YieldTable::from_path(&yields)?;
             let (sig_unc, bkg_unc) = match &study {
                 Some(path) => {
-                    let (s, b) = study_uncertainties(path, &out)?;
+                    let (s, b) = study_uncertainties(path, &out, toys)?;
                     (sig_unc.or(Some(s)), bkg_unc.or(Some(b)))
                 }
                 None => (sig_unc, bkg_unc),
@@ -195,12 +199,13 @@ pub fn execute(command: StatsCommand) -> Result<()> {
     Ok(())
 }
 
-/// The study of `path` run with its own toy settings, quietly: (signal, background) relative
-/// uncertainties for the κλ scan.
-fn study_uncertainties(path: &Path, out: &Path) -> Result<(f64, f64)> {
+/// The study of `path` run quietly with its own seed and `toys` toys (default: its own
+/// count): (signal, background) relative uncertainties for the κλ scan.
+fn study_uncertainties(path: &Path, out: &Path, toys: Option<usize>) -> Result<(f64, f64)> {
     let study = ready_study(path, out)?;
     let prepared = study.prepare(&path.display().to_string())?;
-    let r = prepared.run(study.toys.count, study.toys.seed, &|| {})?;
+    let count = toys.unwrap_or(study.toys.count);
+    let r = prepared.run(count, study.toys.seed, &|| {})?;
     println!(
         "# uncertainties from {}: ZZ {:.4}, QCD {:.4} ({} toys)",
         path.display(),
@@ -306,8 +311,12 @@ fn ready_study(path: &Path, out: &Path) -> Result<UncertaintyStudy> {
         Some(_) => "the study's [yields]",
         None => "the selected events",
     };
+    let within = match yields.counted_in {
+        CountedIn::Square => "the square",
+        CountedIn::Fit => "the fit region",
+    };
     println!(
-        "# yields in the square from {from}: ZZ {:.3}, QCD {:.3}",
+        "# yields in {within} from {from}: ZZ {:.3}, QCD {:.3}",
         yields.zz, yields.qcd
     );
     Ok(fitted)

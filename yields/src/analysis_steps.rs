@@ -159,13 +159,13 @@ impl ScanStep {
     fn summary(&self, result: &ScanResult) -> String {
         let mut line = match &result.best {
             Some(b) => format!(
-                "optimum: {} > {:.7} in {}: s = {:.4}, b = {:.4}, Z_A = {:.4}",
+                "optimum: {} > {:.7} in {}: s = {:.4}, b = {:.4}, Z_A = {}",
                 self.request.score,
                 b.threshold,
                 self.request.region,
                 b.signal,
                 b.background,
-                b.significance.unwrap_or(f64::NAN)
+                z_a(b.significance)
             ),
             None => "optimum: none (no threshold has s > 0 and b above the floor)".to_string(),
         };
@@ -173,6 +173,15 @@ impl ScanStep {
             line += &format!(" (transfer factor {:.5} ± {:.5})", tf.value, tf.uncertainty);
         }
         line
+    }
+}
+
+/// Z_A as the summary prints it; undefined where s or b is not positive (`best_working_point`
+/// never picks such a point, but a `ScanResult` may be built by hand).
+fn z_a(significance: Option<f64>) -> String {
+    match significance {
+        Some(z) => format!("{z:.4}"),
+        None => "n/a (s or b is not positive)".to_string(),
     }
 }
 
@@ -326,6 +335,34 @@ mod tests {
         assert!(e.contains("unknown field `regoin`"), "{e}");
         let e = ScanStep::from_value(&value("score = 'd'\nloose_process = 'qcd'\n")).unwrap_err();
         assert!(e.contains("go together"), "{e}");
+    }
+
+    #[test]
+    fn the_summary_says_why_z_a_is_missing() {
+        let step = ScanStep::from_value(&value("score = 'd'\n")).unwrap();
+        let point = |signal: f64, significance: Option<f64>| hh4b_stats::WorkingPoint {
+            threshold: 0.5,
+            signal,
+            background: 4.0,
+            significance,
+        };
+        let result = |best| ScanResult {
+            thresholds: vec![0.5],
+            processes: Vec::new(),
+            points: vec![best],
+            best: Some(best),
+            transfer: None,
+        };
+        let line = step.summary(&result(point(2.0, Some(0.9634))));
+        assert!(
+            line.ends_with("s = 2.0000, b = 4.0000, Z_A = 0.9634"),
+            "{line}"
+        );
+        let line = step.summary(&result(point(0.0, None)));
+        assert!(
+            line.ends_with("Z_A = n/a (s or b is not positive)") && !line.contains("NaN"),
+            "{line}"
+        );
     }
 
     #[test]

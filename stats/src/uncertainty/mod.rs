@@ -23,6 +23,6 @@ pub use shape_fit::{
 };
 pub use shapes::{CELLS_PER_GEV, Ellipse, Integrals, Region, ZzShape, integrate};
 pub use study::{
-    DEFAULT_ZZ_START, NtupleSelection, PreparedStudy, Spread, StudyResult, ToySettings,
+    CountedIn, DEFAULT_ZZ_START, NtupleSelection, PreparedStudy, Spread, StudyResult, ToySettings,
     UncertaintyStudy, Windows, Yields,
 };

@@ -53,7 +53,8 @@ pub const ZZ_PARAMETERS: [&str; 3] = ["mass", "sigma_along", "sigma_across"];
 pub const QCD_PARAMETERS: [&str; 2] = ["s_x = s_y", "l_x = l_y"];
 
 /// Fits the ZZ shape's peak and core widths to `points`, starting from (and keeping the tails
-/// of) `start`; `what` names the events in errors.
+/// of) `start`; `what` names the events in errors. The peak must stay inside the square and
+/// both widths above 0.5 GeV.
 pub fn fit_zz_shape(
     points: &[MassPoint],
     region: &Region,
@@ -70,7 +71,14 @@ pub fn fit_zz_shape(
         })
     };
     let start = [start.mass, start.sigma_along, start.sigma_across];
-    fit(points, region, start, shape, ZzShape::density, what)
+    let model = Model {
+        names: &ZZ_PARAMETERS,
+        domain: "the peak inside the square, both widths above 0.5 GeV, the shape positive \
+                 over the whole square",
+        shape,
+        density: ZzShape::density,
+    };
+    fit(points, region, start, model, what)
 }
 
 /// Fits the symmetrised smooth QCD shape to `points`; `what` names the events in errors.
@@ -91,14 +99,13 @@ pub fn fit_qcd_shape(
             l_y: p[1],
         })
     };
-    fit(
-        points,
-        region,
-        [0.0, 0.0],
+    let model = Model {
+        names: &QCD_PARAMETERS,
+        domain: "the shape positive over the whole square",
         shape,
-        Background::symmetric_value,
-        what,
-    )
+        density: Background::symmetric_value,
+    };
+    fit(points, region, [0.0, 0.0], model, what)
 }
 
 fn yield_in_square(points: &[MassPoint], region: &Region) -> f64 {
@@ -109,17 +116,47 @@ fn yield_in_square(points: &[MassPoint], region: &Region) -> f64 {
         .sum()
 }
 
-/// The fit itself: `shape(θ)` is the shape at θ, or `None` outside its domain, and
-/// `density` its value at a point; a shape that is not positive over the whole square is
-/// outside the domain too.
-fn fit<S, const D: usize>(
+/// A shape family with D parameters, as [`fit`] takes it.
+struct Model<F, G, const D: usize> {
+    /// The parameters' names, for messages.
+    names: &'static [&'static str; D],
+    /// Its domain in words, for messages.
+    domain: &'static str,
+    /// The shape at θ, or `None` outside its domain.
+    shape: F,
+    /// Its value at a point.
+    density: G,
+}
+
+/// `name = value` of each parameter, for messages.
+fn named<const D: usize>(names: &[&str; D], theta: &[f64; D]) -> String {
+    let pairs: Vec<String> = names
+        .iter()
+        .zip(theta)
+        .map(|(n, v)| format!("{n} = {v}"))
+        .collect();
+    pairs.join(", ")
+}
+
+/// The fit itself, from `start`; a shape that is not positive over the whole square is
+/// outside the model's domain too.
+fn fit<S, F, G, const D: usize>(
     points: &[MassPoint],
     region: &Region,
     start: [f64; D],
-    shape: impl Fn(&[f64; D]) -> Option<S>,
-    density: impl Fn(&S, f64, f64) -> f64,
+    model: Model<F, G, D>,
     what: &str,
-) -> Result<FittedShape<S, D>> {
+) -> Result<FittedShape<S, D>>
+where
+    F: Fn(&[f64; D]) -> Option<S>,
+    G: Fn(&S, f64, f64) -> f64,
+{
+    let Model {
+        names,
+        domain,
+        shape,
+        density,
+    } = model;
     let problem = |message: String| StatsError::Study {
         origin: what.to_string(),
         message,
@@ -173,13 +210,25 @@ fn fit<S, const D: usize>(
         Some(value + total * norm.ln())
     };
     let steps: [f64; D] = std::array::from_fn(|i| 1e-4 * start[i].abs().max(1.0));
-    let (theta, _) = minimise(|t| with_derivatives(&nll, t, &steps), start).ok_or_else(|| {
-        problem(
-            "the shape fit did not converge (or its start is outside the shape's domain)".into(),
-        )
+    let objective = |t: &[f64; D]| with_derivatives(&nll, t, &steps);
+    // Told apart from a fit that runs out of steps: the remedy is another start.
+    if objective(&start).is_none() {
+        return Err(problem(format!(
+            "the shape fit starts outside the shape's domain ({domain}): {}",
+            named(names, &start)
+        )));
+    }
+    let (theta, _) = minimise(objective, start).ok_or_else(|| {
+        problem(format!(
+            "the shape fit did not converge (started at {}): do the events have the shape's \
+             form?",
+            named(names, &start)
+        ))
     })?;
-    let (_, _, hessian) = with_derivatives(&nll, &theta, &steps)
-        .ok_or_else(|| problem("the fitted shape sits on the edge of its domain".into()))?;
+    // `minimise` returns only points where it evaluated the objective, i.e. where θ, its
+    // difference stencil and the shape are all inside the domain.
+    let in_domain = "minimise returns a point of the domain";
+    let (_, _, hessian) = objective(&theta).expect(in_domain);
     let errors: Option<[f64; D]> = (0..D)
         .map(|i| {
             let unit: [f64; D] = std::array::from_fn(|k| f64::from(u8::from(k == i)));
@@ -191,10 +240,14 @@ fn fit<S, const D: usize>(
         .collect::<Option<Vec<f64>>>()
         .map(|v| std::array::from_fn(|i| v[i]));
     let errors = errors.ok_or_else(|| {
-        problem("the fitted shape is not a minimum (its Hessian is not positive definite)".into())
+        problem(format!(
+            "the fitted shape ({}) is not a minimum (its Hessian is not positive definite): do \
+             the events have the shape's form?",
+            named(names, &theta)
+        ))
     })?;
     Ok(FittedShape {
-        shape: shape(&theta).ok_or_else(|| problem("the fitted shape left its domain".into()))?,
+        shape: shape(&theta).expect(in_domain),
         parameters: theta,
         errors,
         events: fitted.len(),
@@ -253,7 +306,18 @@ mod tests {
 
     /// `n` events of `density` drawn by accept–reject in the square, of weight `w`.
     fn draw(n: usize, density: impl Fn(f64, f64) -> f64, ceiling: f64, w: f64) -> Vec<MassPoint> {
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        draw_from(11, n, density, ceiling, w)
+    }
+
+    /// As [`draw`], from the random stream of `seed`.
+    fn draw_from(
+        seed: u64,
+        n: usize,
+        density: impl Fn(f64, f64) -> f64,
+        ceiling: f64,
+        w: f64,
+    ) -> Vec<MassPoint> {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut out = Vec::new();
         while out.len() < n {
             let (x, y) = (
@@ -321,5 +385,59 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("not finite"), "{e}");
+    }
+
+    #[test]
+    fn a_start_outside_the_domain_a_runaway_fit_and_a_saddle_are_named() {
+        let study = paper();
+        let truth = study.zz_shape.unwrap();
+        let points = draw(200, |x, y| truth.density(x, y), 2.0, 0.016);
+        let outside = ZzShape {
+            mass: 200.0,
+            ..truth
+        };
+        let e = fit_zz_shape(&points, &study.region, &outside, "zz events")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("zz events: the shape fit starts outside the shape's domain")
+                && e.contains("mass = 200,"),
+            "{e}"
+        );
+        // A ZZ peak fitted to 30 events with no peak (a selection that kept background):
+        // the widths run away and the fit runs out of steps. A 40 GeV square keeps the
+        // test's grid (and so its time) small.
+        let small = Region {
+            min: 70.0,
+            max: 110.0,
+            masks: Vec::new(),
+        };
+        let inside = |x: f64, y: f64| f64::from(u8::from(small.in_square(x, y)));
+        let flat = draw_from(2, 30, inside, 1.0, 1.0);
+        let start = ZzShape {
+            mass: 90.0,
+            ..truth
+        };
+        let e = fit_zz_shape(&flat, &small, &start, "zz events")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("zz events: the shape fit did not converge (started at mass = 90,"),
+            "{e}"
+        );
+        // Copies of one event (duplicated rows): no shape of the family has a proper
+        // minimum there.
+        let one = MassPoint {
+            m1: 90.0,
+            m2: 85.0,
+            weight: 1.0,
+        };
+        let e = fit_qcd_shape(&[one; 20], &small, "qcd events")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("qcd events: the fitted shape (s_x = s_y = ") && e.contains("not a minimum"),
+            "{e}"
+        );
     }
 }

@@ -20,6 +20,14 @@ pub struct Ellipse {
     pub b: f64,
 }
 
+/// As messages name a window: its centre and semi-axes.
+impl std::fmt::Display for Ellipse {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y] = self.centre;
+        write!(f, "centre ({x}, {y}), a = {}, b = {} GeV", self.a, self.b)
+    }
+}
+
 impl Ellipse {
     /// Whether (x, y) lies inside: (u/a)² + (v/b)² < 1 with u along and v across the diagonal.
     pub fn contains(&self, x: f64, y: f64) -> bool {

@@ -13,7 +13,8 @@ use rayon::prelude::*;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-/// Expected yields in the whole square [min, max]² (the paper: 64.0 ZZ and 738 QCD events).
+/// Expected yields (the paper: 64.0 ZZ and 738 QCD events "in the region"), in the whole
+/// square [min, max]² unless `counted_in = "fit"` says the fit region.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Yields {
@@ -21,6 +22,20 @@ pub struct Yields {
     pub zz: f64,
     /// QCD events.
     pub qcd: f64,
+    /// Where they are counted.
+    #[serde(default)]
+    pub counted_in: CountedIn,
+}
+
+/// Where a study's yields are counted: the paper's "in the region" can be read either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CountedIn {
+    /// The whole square [min, max]², masks included (the default).
+    #[default]
+    Square,
+    /// The fit region: the square less the masks.
+    Fit,
 }
 
 /// The windows the fitted yields are quoted in.
@@ -98,7 +113,7 @@ fn default_m2() -> String {
 pub struct UncertaintyStudy {
     /// The fit region and its masks.
     pub region: Region,
-    /// Expected yields in the square.
+    /// Expected yields (in the square unless they say the fit region).
     #[serde(default)]
     pub yields: Option<Yields>,
     /// Where the fitted yields are quoted.
@@ -158,7 +173,8 @@ impl Spread {
         }
     }
 
-    /// std / mean: the relative uncertainty the paper quotes.
+    /// std / mean: the relative uncertainty the paper quotes (a [`StudyResult`]'s means are
+    /// positive: [`PreparedStudy::run`] refuses others).
     pub fn relative(&self) -> f64 {
         self.std / self.mean
     }
@@ -218,6 +234,7 @@ impl UncertaintyStudy {
             yields: Some(self.yields.unwrap_or(Yields {
                 zz: zz.yield_in_square,
                 qcd: qcd.yield_in_square,
+                counted_in: CountedIn::Square,
             })),
             zz_shape: Some(zz.shape),
             qcd_shape: Some(qcd.shape),
@@ -306,16 +323,29 @@ impl UncertaintyStudy {
                 ));
             }
         }
-        if !(zz.windows[0] > 0.0) {
-            problems.push("the ZZ window holds none of the ZZ shape".into());
+        // An empty window would make every fitted window yield 0 and its spread 0/0.
+        for (name, window, shape, held) in [
+            ("zz", self.windows.zz, "ZZ", zz.windows[0]),
+            ("hh", self.windows.hh, "QCD", qcd.windows[1]),
+        ] {
+            if !(held > 0.0) {
+                problems.push(format!(
+                    "windows.{name} ({window}) holds none of the {shape} shape: it must overlap \
+                     the square [{}, {}]² and have a, b > 0",
+                    r.min, r.max
+                ));
+            }
         }
         if !problems.is_empty() {
             return Err(invalid(origin, problems.join("; ")));
         }
-        let expected_in_fit = [
-            yields.zz * zz.fit / zz.square,
-            yields.qcd * qcd.fit / qcd.square,
-        ];
+        let expected_in_fit = match yields.counted_in {
+            CountedIn::Square => [
+                yields.zz * zz.fit / zz.square,
+                yields.qcd * qcd.fit / qcd.square,
+            ],
+            CountedIn::Fit => [yields.zz, yields.qcd],
+        };
         Ok(PreparedStudy {
             region: self.region.clone(),
             zz_shape,
@@ -336,6 +366,26 @@ pub struct PreparedStudy {
     expected_in_fit: [f64; 2],
     zz: Integrals,
     qcd: Integrals,
+}
+
+fn toys_error(message: String) -> StatsError {
+    StatsError::Study {
+        origin: "toys".into(),
+        message,
+    }
+}
+
+/// `spread` of the fitted `what` if its mean is positive: its relative spread std / mean is
+/// then the uncertainty; at a mean ≤ 0 it would be negative, infinite or NaN.
+fn positive_mean(spread: Spread, what: &str) -> Result<Spread> {
+    match spread.mean.is_finite() && spread.mean > 0.0 {
+        true => Ok(spread),
+        false => Err(toys_error(format!(
+            "the mean fitted {what} is {}: no relative spread without a positive mean \
+             (is the expected yield too small for the toys to tell it from zero?)",
+            spread.mean
+        ))),
+    }
 }
 
 /// splitmix64: distinct (seed, toy) give distinct, well-mixed streams.
@@ -423,14 +473,15 @@ impl PreparedStudy {
             .collect();
         let ok: Vec<YieldFit> = fits.iter().flatten().copied().collect();
         let failed = count - ok.len();
+        let [e_zz, e_qcd] = self.expected_in_fit;
         if ok.len() < 2 {
-            return Err(StatsError::Study {
-                origin: "toys".into(),
-                message: format!("{failed} of {count} toy fits did not converge"),
-            });
+            // A toy without events (or with too few to tell two yields apart) has no fit.
+            return Err(toys_error(format!(
+                "{failed} of {count} toy fits did not converge (expected in the fit region: \
+                 ZZ {e_zz:.3}, QCD {e_qcd:.3} events; are the yields too small?)"
+            )));
         }
         let [f_zz, f_qcd] = self.window_fractions();
-        let [e_zz, e_qcd] = self.expected_in_fit;
         let column =
             |f: &dyn Fn(&YieldFit) -> f64| Spread::of(&ok.iter().map(f).collect::<Vec<_>>());
         Ok(StudyResult {
@@ -438,8 +489,11 @@ impl PreparedStudy {
             failed,
             expected_in_fit: self.expected_in_fit,
             expected_in_windows: [e_zz * f_zz, e_qcd * f_qcd],
-            zz_in_window: column(&|t| t.signal * f_zz),
-            qcd_in_window: column(&|t| t.background * f_qcd),
+            zz_in_window: positive_mean(column(&|t| t.signal * f_zz), "ZZ yield in the ZZ window")?,
+            qcd_in_window: positive_mean(
+                column(&|t| t.background * f_qcd),
+                "QCD yield in the HH window",
+            )?,
             zz_pull: column(&|t| (t.signal - e_zz) / t.signal_error),
             qcd_pull: column(&|t| (t.background - e_qcd) / t.background_error),
         })
@@ -529,5 +583,66 @@ mod tests {
         );
         let e = prepared(&covered).unwrap_err().to_string();
         assert!(e.contains("nothing in the fit region"), "{e}");
+        // An HH window off the square would quote 0 ± 0 QCD events: 0/0 in the table.
+        let off = PAPER.replace(
+            "hh = { centre = [125.0, 125.0]",
+            "hh = { centre = [300.0, 125.0]",
+        );
+        let e = prepared(&off).unwrap_err().to_string();
+        assert!(
+            e.contains(
+                "windows.hh (centre (300, 125), a = 15, b = 10 GeV) holds none of the QCD shape"
+            ) && e.contains("[70, 170]²"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn toys_that_cannot_measure_the_yields_are_refused() {
+        // A third of an event of each kind expected: no toy has enough events for two yields.
+        let tiny = PAPER.replace("zz = 64.0\nqcd = 738.0", "zz = 0.3\nqcd = 0.3");
+        let e = prepared(&tiny).unwrap().run(20, 1, &|| {}).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains(
+                "toys: 20 of 20 toy fits did not converge (expected in the fit region: ZZ 0.294"
+            ),
+            "{e}"
+        );
+        // A tenth of a ZZ event: its fitted yield fluctuates around 0 (going negative), and
+        // these 40 toys' mean is below 0, where std / mean is no uncertainty.
+        let faint = PAPER.replace("zz = 64.0", "zz = 0.1");
+        let e = prepared(&faint).unwrap().run(40, 3, &|| {}).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains("toys: the mean fitted ZZ yield in the ZZ window is -0.2")
+                && e.contains("no relative spread"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn toys_are_the_same_on_one_and_two_threads() {
+        let p = prepared(PAPER).unwrap();
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| p.run(200, 5, &|| {})).unwrap()
+        };
+        assert_eq!(on(1), on(2));
+    }
+
+    #[test]
+    fn yields_counted_in_the_fit_region_are_the_toys_means() {
+        let in_fit = PAPER.replace("qcd = 738.0", "qcd = 738.0\ncounted_in = \"fit\"");
+        assert_eq!(prepared(&in_fit).unwrap().expected_in_fit(), [64.0, 738.0]);
+        // In the square (the default), the masks take their share.
+        let [zz, qcd] = prepared(PAPER).unwrap().expected_in_fit();
+        assert!(zz < 64.0 && qcd < 738.0, "{zz}, {qcd}");
+        let typo = PAPER.replace("qcd = 738.0", "qcd = 738.0\ncounted_in = \"fits\"");
+        let e = prepared(&typo).unwrap_err().to_string();
+        assert!(e.contains("study.toml") && e.contains("fits"), "{e}");
     }
 }
