@@ -461,4 +461,32 @@ fn the_ntupler_typed_fixture_has_the_ntuplers_types() {
     assert!(passed["p4j3b"] > 5, "{passed:?}");
     assert_eq!(passed["p4j3b"], passed["ntupler_4j3b"], "{passed:?}");
     assert!(dir.path().join("part.parquet").is_file());
+
+    // Its yields, each event weighed by the ntupler's generator weight (the first element of
+    // the list gen_weight, 1 for every fixture event): σ·L / Σw = 0.03 pb · 450 000 pb⁻¹ / 300
+    // = 45 per event kept.
+    let samples = dir.path().join("samples.toml");
+    std::fs::write(
+        &samples,
+        "luminosity_fb = 450\n[[sample]]\nname = 'fixture'\nfiles = ['part.parquet']\n\
+         xsec_pb = 0.03\nsum_weights = 300\nevent_weight = 'gen_weight'\nkind = 'signal'\n",
+    )
+    .unwrap();
+    let o = hh4b(&[
+        "yields",
+        "--samples",
+        samples.to_str().unwrap(),
+        "--sql",
+        "SELECT COUNT(*) AS events, SUM(weight) AS yield FROM events",
+        "--format",
+        "csv",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let kept = passed["p4j3b"];
+    let expected = format!("events,yield\n{kept},{:.1}\n", 45.0 * kept as f64);
+    assert!(
+        text(&o).contains(&expected),
+        "{}\nexpected {expected}",
+        text(&o)
+    );
 }

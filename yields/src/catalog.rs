@@ -6,13 +6,14 @@
 //! (the command line, the end of a job) stay synchronous.
 
 use crate::error::{Result, YieldsError};
+use crate::event_weight::event_weight;
 use crate::samples::{SampleKind, SampleSet};
 use datafusion::arrow::array::{
     ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array,
 };
 use datafusion::arrow::datatypes::SchemaRef;
 use datafusion::dataframe::DataFrame;
-use datafusion::prelude::{Expr, ParquetReadOptions, SessionConfig, SessionContext, col, lit};
+use datafusion::prelude::{Expr, ParquetReadOptions, SessionConfig, SessionContext, ident, lit};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -102,14 +103,19 @@ impl Catalog {
             let unit = lit(sample.weight(set.luminosity_fb));
             let weight = match &sample.event_weight {
                 None => unit,
-                Some(column) if own.contains(column) => unit * col(column.as_str()),
-                Some(column) => {
-                    return Err(input(format!(
-                        "event_weight column '{column}' is not in its files"
-                    )));
-                }
+                Some(column) => match df.schema().field_with_unqualified_name(column) {
+                    Ok(field) => {
+                        unit * event_weight(&sample.name, column, field.data_type())
+                            .map_err(input)?
+                    }
+                    Err(_) => {
+                        return Err(input(format!(
+                            "event_weight column '{column}' is not in its files"
+                        )));
+                    }
+                },
             };
-            let mut columns: Vec<Expr> = own.iter().map(|c| col(c.as_str())).collect();
+            let mut columns: Vec<Expr> = own.iter().map(ident).collect();
             columns.push(lit(sample.name.clone()).alias("process"));
             columns.push(lit(sample.kind == SampleKind::Signal).alias("is_signal"));
             columns.push(weight.alias("weight"));
@@ -127,7 +133,7 @@ impl Catalog {
         let mut events: Option<DataFrame> = None;
         for (_, df) in frames {
             let projected = df
-                .select(shared.iter().map(|c| col(c.as_str())).collect::<Vec<_>>())
+                .select(shared.iter().map(ident).collect::<Vec<_>>())
                 .map_err(|e| self.input_error("events", e))?;
             events = Some(match events {
                 None => projected,

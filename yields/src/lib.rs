@@ -13,6 +13,7 @@
 pub mod analysis_steps;
 pub mod catalog;
 pub mod error;
+pub mod event_weight;
 pub mod format;
 pub mod mass_points;
 pub mod queries;

@@ -205,3 +205,71 @@ fn bad_inputs_name_what_is_wrong() {
     .to_string();
     assert!(unknown.contains("d_nope"), "{unknown}");
 }
+
+/// A Parquet file of `process_index` and the ntupler's list-typed `gen_weight` (one list per
+/// event) in `dir`, with the samples file that names it as the event weight.
+fn ntupler_typed_sample(dir: &Path, weights: Vec<Option<Vec<Option<f32>>>>) -> SampleSet {
+    use arrow::array::{Int32Array, ListArray};
+    use arrow::datatypes::Float32Type;
+    use arrow::record_batch::RecordBatch;
+    use std::sync::Arc;
+    let n = weights.len() as i32;
+    let batch = RecordBatch::try_from_iter([
+        (
+            "process_index",
+            Arc::new(Int32Array::from_iter_values(0..n)) as arrow::array::ArrayRef,
+        ),
+        (
+            "gen_weight",
+            Arc::new(ListArray::from_iter_primitive::<Float32Type, _, _>(weights)),
+        ),
+    ])
+    .unwrap();
+    let file = std::fs::File::create(dir.join("qcd.parquet")).unwrap();
+    let mut writer = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None).unwrap();
+    writer.write(&batch).unwrap();
+    writer.close().unwrap();
+    // σ·L / Σw = 1000 pb · 450 000 pb⁻¹ / 9e6 = 50 per unit of generator weight
+    let samples = dir.join("samples.toml");
+    std::fs::write(
+        &samples,
+        "luminosity_fb = 450\n[[sample]]\nname = 'qcd'\nfiles = ['qcd.parquet']\n\
+         xsec_pb = 1000\nsum_weights = 9e6\nevent_weight = 'gen_weight'\nkind = 'background'\n",
+    )
+    .unwrap();
+    SampleSet::from_path(&samples).unwrap()
+}
+
+#[test]
+fn a_list_of_generator_weights_weighs_each_event_by_its_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = ntupler_typed_sample(
+        dir.path(),
+        vec![Some(vec![Some(2.0), Some(7.0)]), Some(vec![Some(-1.0)])],
+    );
+    let mut c = Catalog::new(1).unwrap();
+    c.register_samples(&set).unwrap();
+    assert_eq!(
+        csv(
+            &c,
+            "SELECT process_index, weight FROM events ORDER BY process_index"
+        ),
+        "process_index,weight\n0,100.0\n1,-50.0\n"
+    );
+}
+
+#[test]
+fn an_event_without_generator_weights_is_an_error_not_a_dropped_event() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = ntupler_typed_sample(dir.path(), vec![Some(vec![Some(2.0)]), Some(vec![])]);
+    let mut c = Catalog::new(1).unwrap();
+    c.register_samples(&set).unwrap();
+    let e = c
+        .sql("sum", "SELECT SUM(weight) FROM events")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("sample 'qcd'") && e.contains("event_weight 'gen_weight' is an empty list"),
+        "{e}"
+    );
+}
