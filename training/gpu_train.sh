@@ -38,7 +38,10 @@ if compgen -G "$KIT/whl/*.whl" > /dev/null; then
 fi
 "$PY" -c 'import torch; print("torch", torch.__version__, "cuda:", torch.cuda.is_available() and torch.cuda.get_device_name(0))'
 if [ -z "${HH4B:-}" ]; then
-    xz -dc "$KIT/hh4b.xz" > "$WORK/hh4b" && chmod +x "$WORK/hh4b"
+    # Python's lzma, not xz: the image is not known to have xz
+    "$PY" -c 'import lzma, shutil, sys; shutil.copyfileobj(lzma.open(sys.argv[1]), open(sys.argv[2], "wb"))' \
+        "$KIT/hh4b.xz" "$WORK/hh4b"
+    chmod +x "$WORK/hh4b"
     HH4B=$WORK/hh4b
 fi
 
