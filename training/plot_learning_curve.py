@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The learning curve of the toy ParT trainings from their logs (train_part.py's validation
 lines): held-out mass resolution, median mass shift, AUCs of D and the particle losses
-against the events seen, one line per seed; a change of head (`init_from`) is marked.
+against the events seen, one line per seed; a change of head (`init_from`, dotted) and of
+the training data (its files, dashed: the held-out events change with them) are marked.
 
     .venv/bin/python training/plot_learning_curve.py models/part_toy_seed1.log.jsonl \
         models/part_toy_seed2.log.jsonl --out models/part_toy_learning_curve.png
@@ -45,11 +46,12 @@ def main():
             ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:.0f}"))
             ax.grid(alpha=0.3)
         for i in range(1, len(lines)):
-            if lines[i].get("init_from") != lines[i - 1].get("init_from"):
-                for ax in axes.flat:
-                    ax.axvline(lines[i - 1]["events_seen"], color="grey", ls=":", lw=1)
+            for key, style in (("init_from", ":"), ("data", "--")):
+                if lines[i].get(key) != lines[i - 1].get(key):
+                    for ax in axes.flat:
+                        ax.axvline(lines[i - 1]["events_seen"], color="grey", ls=style, lw=1)
     axes.flat[0].legend(fontsize=8)
-    fig.suptitle("toy ParT training (dotted: a new head on the trained backbone)")
+    fig.suptitle("toy ParT training (dotted: a new head on the trained backbone; dashed: new training data)")
     fig.tight_layout()
     fig.savefig(args.out, dpi=90)
     print(f"wrote {args.out}")
