@@ -5,7 +5,8 @@ weaver's `ParticleTransformer` (the toy size of export_part.TOY) is the backbone
 - a boson head: each particle's probability b to come from a boson's decay quarks;
 - four clusters, one per decay quark: the first anchor is the particle with the largest b x pT,
   each next one the largest of b x pT away from the anchors before it (times
-  1 - exp(-Delta R^2 / (2 x 0.4^2)) per anchor); a particle's weight in cluster k is b^2
+  1 - exp(-Delta R^2 / (2 x 0.4^2)) per anchor, and 0 for an anchor itself; a tie goes to the
+  first particle); a particle's weight in cluster k is b^2
   times the softmax over the four anchors of -Delta R^2 / tau^2 (tau learnt, in eta-phi from
   `pf_vectors`); the clusters' four-vectors are these weighted sums of `pf_vectors`;
 - the three pairings of the four clusters into two bosons, each with the invariant masses of
