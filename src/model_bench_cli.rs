@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use hh4b_modules::onnx::OnnxModel;
-use hh4b_modules::onnx::bench::{BenchSpec, bench, profile, profile_nodes};
+use hh4b_onnx::OnnxModel;
+use hh4b_onnx::bench::{BenchSpec, bench, profile, profile_nodes};
 use std::path::PathBuf;
 
 /// `hh4b model-bench`.

@@ -5,7 +5,7 @@
 //! The thread count changes nothing because batches are cut by the source and each is
 //! processed whole. The batch size decides which jets and events share an inference call and
 //! how far each is zero-padded; that padding is exact (docs/RELIABILITY.md), so an item's
-//! scores do not depend on its company (modules/tests/batch_invariance.rs) and the batch size
+//! scores do not depend on its company (onnx/tests/batch_invariance.rs) and the batch size
 //! changes nothing either.
 
 mod common;

@@ -13,7 +13,7 @@ The ONNX file follows weaver's export: opset 14, inputs `pf_features [N, 19, n_p
 
     .venv/bin/pip install torch weaver-core==0.5.3 onnx
     .venv/bin/python training/export_part.py --out part_paper_random.onnx
-    .venv/bin/python training/export_part.py --tiny --out modules/tests/fixtures/part/part_tiny.onnx
+    .venv/bin/python training/export_part.py --tiny --out onnx/tests/fixtures/part/part_tiny.onnx
 
 The weights are random (seeded): these models are for benchmarks and plumbing, they classify
 nothing. In the tiny model the last layer's weights are enlarged so that its 138 outputs are

@@ -6,10 +6,10 @@ features, massless-ish 4-vectors with E >= |p|, mask 1), runs onnxruntime on eac
 at its own length, and writes one JSON file: the model's file name and, per event, its length,
 the three inputs as flat channel-major lists (`[C, len]`) and the output probabilities.
 
-    .venv/bin/python training/part_parity.py modules/tests/fixtures/part/part_tiny.onnx \
-        --out modules/tests/fixtures/part/reference.json
+    .venv/bin/python training/part_parity.py onnx/tests/fixtures/part/part_tiny.onnx \
+        --out onnx/tests/fixtures/part/reference.json
     .venv/bin/python training/part_parity.py models/part_toy_seed1.onnx \
-        --out modules/tests/fixtures/part/reference_toy_seed1.json
+        --out onnx/tests/fixtures/part/reference_toy_seed1.json
 """
 
 import argparse

@@ -7,9 +7,19 @@
 use arrow::error::ArrowError;
 
 /// What a module reports when it cannot do its work.
+///
+/// The constructors take anything printable, so a library's typed error becomes a module error
+/// with its message kept whole: `.map_err(ModuleError::config)?` while building,
+/// `.map_err(ModuleError::batch)?` while processing.
 #[derive(Debug, thiserror::Error)]
 pub enum ModuleError {
-    /// The module failed on the batch as a whole (a bad model file, a wrong column type, ...).
+    /// The module refuses its configuration while being built (a parameter out of range, a
+    /// model or data file that cannot be read or does not fit): reported by `validate` with
+    /// the job's other problems, before the first event is read.
+    #[error("{0}")]
+    Config(String),
+    /// The module failed on the batch as a whole (a wrong column type, an unreadable input,
+    /// an output that cannot be written, ...): the job stops.
     #[error("{0}")]
     Batch(String),
     /// The module failed on one event; with `on_error = "skip_event"` only that event is dropped.
@@ -23,23 +33,28 @@ pub enum ModuleError {
 }
 
 impl ModuleError {
+    /// A refusal of the module's configuration, at build time.
+    pub fn config(message: impl std::fmt::Display) -> Self {
+        ModuleError::Config(message.to_string())
+    }
+
     /// A failure of the whole batch.
-    pub fn batch(message: impl Into<String>) -> Self {
-        ModuleError::Batch(message.into())
+    pub fn batch(message: impl std::fmt::Display) -> Self {
+        ModuleError::Batch(message.to_string())
     }
 
     /// A failure of the event at `row` of the batch the module was given.
-    pub fn event(row: usize, message: impl Into<String>) -> Self {
+    pub fn event(row: usize, message: impl std::fmt::Display) -> Self {
         ModuleError::Event {
             row,
-            message: message.into(),
+            message: message.to_string(),
         }
     }
 
     /// The row of the failing event, if the error concerns one event.
     pub fn row(&self) -> Option<usize> {
         match self {
-            ModuleError::Batch(_) => None,
+            ModuleError::Config(_) | ModuleError::Batch(_) => None,
             ModuleError::Event { row, .. } => Some(*row),
         }
     }

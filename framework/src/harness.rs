@@ -97,7 +97,8 @@ pub fn context(out_dir: impl Into<PathBuf>) -> BuildContext {
 }
 
 /// Builds a module from TOML parameter text exactly as a config would (unknown keys and
-/// type errors included); returns the messages a config check would print.
+/// type errors included); returns the messages a config check would print. Panics when the
+/// module refuses with anything but [`ModuleError::Config`], the variant of build-time refusals.
 pub fn configure<T: Configurable>(params: &str) -> Result<T, Vec<String>> {
     configure_in::<T>(params, &context(std::env::temp_dir()))
 }
@@ -123,7 +124,14 @@ pub fn refused<T: Configurable>(params: &str) -> Vec<String> {
 pub fn configure_in<T: Configurable>(params: &str, ctx: &BuildContext) -> Result<T, Vec<String>> {
     let table: toml::Table = toml::from_str(params).map_err(|e| vec![e.to_string()])?;
     let p = crate::params::parse::<T::Params>(&table)?;
-    T::build(p, ctx).map_err(|e| vec![e.to_string()])
+    match T::build(p, ctx) {
+        Ok(module) => Ok(module),
+        Err(e @ ModuleError::Config(_)) => Err(vec![e.to_string()]),
+        Err(e) => panic!(
+            "{}: a refusal at build time must be ModuleError::Config, got {e:?}",
+            T::TYPE
+        ),
+    }
 }
 
 /// Runs a producer on `events` as the framework would (only its consumed columns visible)

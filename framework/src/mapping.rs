@@ -204,8 +204,7 @@ impl MappedSource {
             });
         }
         let options = RecordBatchOptions::new().with_row_count(Some(batch.num_rows()));
-        RecordBatch::try_new_with_options(schema, arrays, &options)
-            .map_err(|e| ModuleError::batch(e.to_string()))
+        RecordBatch::try_new_with_options(schema, arrays, &options).map_err(ModuleError::batch)
     }
 }
 

@@ -13,7 +13,7 @@ mod sophon_jets;
 use hh4b_framework::harness::{configure, produce};
 use hh4b_modules::btag::SophonAK4;
 use hh4b_modules::btag::features::{JetAxis, jet_inputs, ordered_constituents};
-use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, profile_items};
+use hh4b_onnx::{Batching, OnnxModel, SequenceItem, profile_items};
 use std::path::PathBuf;
 use std::time::Instant;
 

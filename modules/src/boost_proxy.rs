@@ -60,7 +60,7 @@ impl Configurable for BoostProxy {
 
     fn build(p: BoostProxyParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.n_leading < 2 {
-            return Err(ModuleError::batch(format!(
+            return Err(ModuleError::config(format!(
                 "n_leading = {}: a pair needs at least 2 b hadrons",
                 p.n_leading
             )));

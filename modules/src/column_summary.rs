@@ -89,7 +89,7 @@ impl Configurable for ColumnSummary {
 
     fn build(p: ColumnSummaryParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.columns.is_empty() {
-            return Err(ModuleError::batch("columns is empty"));
+            return Err(ModuleError::config("columns is empty"));
         }
         let file = p.file.unwrap_or_else(|| format!("{}.json", ctx.label));
         Ok(ColumnSummary {
@@ -164,8 +164,7 @@ impl Analyzer for ColumnSummary {
                 (name.clone(), value)
             })
             .collect();
-        let text =
-            serde_json::to_vec_pretty(&summary).map_err(|e| ModuleError::batch(e.to_string()))?;
+        let text = serde_json::to_vec_pretty(&summary).map_err(ModuleError::batch)?;
         if let Some(dir) = self.path.parent() {
             std::fs::create_dir_all(dir)
                 .map_err(|e| ModuleError::batch(format!("{}: {e}", dir.display())))?;

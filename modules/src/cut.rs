@@ -34,14 +34,14 @@ impl Configurable for Cut {
 
     fn build(p: CutParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.min.is_none() && p.max.is_none() {
-            return Err(ModuleError::batch("give min, max or both"));
+            return Err(ModuleError::config("give min, max or both"));
         }
         let (min, max) = (
             p.min.unwrap_or(f64::NEG_INFINITY),
             p.max.unwrap_or(f64::INFINITY),
         );
         if min.is_nan() || max.is_nan() || min > max {
-            return Err(ModuleError::batch(format!("empty range [{min}, {max}]")));
+            return Err(ModuleError::config(format!("empty range [{min}, {max}]")));
         }
         Ok(Cut {
             column: p.column,

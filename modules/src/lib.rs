@@ -10,7 +10,6 @@ pub mod io;
 pub mod jets;
 pub mod massfit;
 pub mod multiplicity;
-pub mod onnx;
 pub mod part;
 pub mod plot;
 pub mod scalar_pt_sum;
@@ -18,6 +17,10 @@ mod transverse_momenta;
 pub mod trigger;
 
 use hh4b_framework::Registry;
+
+/// What a model module (`ParTClassifier`, `SophonAK4`) says to the former `batch_size` key.
+const RENAMED_BATCH_SIZE: &str = "batch_size is now items_per_call: the events (jets) per \
+     model call; the job's events per batch are [process] batch_size";
 
 /// Every module type of this crate, by the name configs use.
 pub fn registry() -> Registry {

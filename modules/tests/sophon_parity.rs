@@ -1,6 +1,7 @@
 //! SophonAK4 through our runner against onnxruntime, on the committed reference jets
 //! (`tests/fixtures/sophon/reference.json`, made by `scripts/sophon_reference.py`).
 
+#[path = "../../onnx/tests/common/mod.rs"]
 mod common;
 #[path = "common/sophon_jets.rs"]
 mod sophon_jets;

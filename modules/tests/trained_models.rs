@@ -3,8 +3,8 @@
 
 use hh4b_framework::harness::{configure, refused};
 use hh4b_modules::btag::SophonAK4;
-use hh4b_modules::onnx::OnnxModel;
 use hh4b_modules::part::ParTClassifier;
+use hh4b_onnx::OnnxModel;
 use std::path::{Path, PathBuf};
 
 fn model(name: &str) -> PathBuf {

@@ -76,7 +76,7 @@ impl Configurable for BoostedSelection {
     fn build(p: BoostedSelectionParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let numbers = [p.pt_min, p.abs_eta_max, p.sd_mass_min, p.match_radius];
         if numbers.iter().any(|x| !x.is_finite()) || !(p.match_radius > 0.0) {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "pt_min, abs_eta_max, sd_mass_min and match_radius must be numbers, match_radius positive",
             ));
         }

@@ -78,7 +78,7 @@ impl Configurable for ResolvedPairing {
     fn build(p: ResolvedPairingParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let selection = JetSelection::new(&p.jets, p.jet_pt_min, p.jet_abs_eta_max)?;
         if !p.score_min.is_finite() || !(p.alpha > 0.0) || !(p.tie_window >= 0.0) {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "score_min must be a number, alpha positive and tie_window non-negative",
             ));
         }

@@ -14,7 +14,7 @@
 //! helper's `jet->Eta > 0 ? 1 : -1`); Δφ is wrapped to (−π, π]. Computed in f64 from the f32
 //! columns, stored as f32.
 
-use crate::onnx::SequenceItem;
+use hh4b_onnx::SequenceItem;
 use std::f64::consts::PI;
 
 /// Number of particle features of SophonAK4.

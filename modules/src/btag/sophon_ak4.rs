@@ -11,7 +11,6 @@
 //! probabilities (all −1 for jets not evaluated).
 
 use super::features::{EventParticles, JetAxis, jet_inputs, ordered_constituents};
-use crate::onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use hh4b_framework::arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, ListArray};
 use hh4b_framework::arrow::buffer::{OffsetBuffer, ScalarBuffer};
 use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type, Int32Type};
@@ -19,6 +18,7 @@ use hh4b_framework::{
     BuildContext, ColumnSpec, Configurable, EventBatch, JaggedBuilder, ModuleError, Producer,
     ProductSpec, list_of,
 };
+use hh4b_onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -106,22 +106,22 @@ impl Configurable for SophonAK4 {
 
     fn build(p: SophonAK4Params, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.batch_size.is_some() {
-            return Err(ModuleError::batch(crate::onnx::RENAMED_BATCH_SIZE));
+            return Err(ModuleError::config(crate::RENAMED_BATCH_SIZE));
         }
         if p.max_constituents == 0 || p.items_per_call == 0 {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "max_constituents and items_per_call must be at least 1",
             ));
         }
         if p.pt_min.is_nan() || p.abs_eta_max.is_some_and(|e| e.is_nan() || e <= 0.0) {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "pt_min must be a number, abs_eta_max > 0",
             ));
         }
-        let model = OnnxModel::shared(&p.model).map_err(|e| ModuleError::batch(e.to_string()))?;
+        let model = OnnxModel::shared(&p.model).map_err(ModuleError::config)?;
         model
             .expect_inputs(&[("pf_features", 17), ("pf_vectors", 4), ("pf_mask", 1)])
-            .map_err(|e| ModuleError::batch(e.to_string()))?;
+            .map_err(ModuleError::config)?;
         Ok(SophonAK4 {
             jets: p.jets,
             model,
@@ -311,8 +311,7 @@ impl Producer for SophonAK4 {
 
     fn produce(&self, events: &EventBatch) -> Result<Vec<ArrayRef>, ModuleError> {
         let (items, slots, jets_per_event) = self.collect_inputs(events)?;
-        let outputs = run_items(&self.model, &items, self.batching)
-            .map_err(|e| ModuleError::batch(e.to_string()))?;
+        let outputs = run_items(&self.model, &items, self.batching).map_err(ModuleError::batch)?;
         let n_jets: usize = jets_per_event.iter().map(|&n| n as usize).sum();
         let mut probs = vec![-1.0f32; n_jets * N_CLASSES];
         let mut scores = vec![[-1.0f32; 3]; n_jets];

@@ -78,21 +78,21 @@ impl Configurable for BTagWorkingPoints {
 
     fn build(p: BTagWorkingPointsParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         if let Some(m) = p.mistag_rates.iter().find(|m| !(**m > 0.0 && **m < 1.0)) {
-            return Err(ModuleError::batch(format!(
+            return Err(ModuleError::config(format!(
                 "mistag_rates: {m} is not between 0 and 1"
             )));
         }
         if p.mistag_rates.is_empty() {
-            return Err(ModuleError::batch("mistag_rates is empty"));
+            return Err(ModuleError::config("mistag_rates is empty"));
         }
         if !p.jet_pt_min.is_finite() || !p.jet_abs_eta_max.is_finite() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "jet_pt_min and jet_abs_eta_max must be finite",
             ));
         }
         let file = p.file.clone().unwrap_or_else(|| ctx.label.clone());
         if file.is_empty() || Path::new(&file).is_absolute() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "file must be a relative name inside the output directory",
             ));
         }
@@ -287,7 +287,7 @@ impl Analyzer for BTagWorkingPoints {
         });
         files.push(self.write("json", format!("{json:#}\n").as_bytes())?);
         let png = self.with_suffix("_roc.png");
-        roc_plot(&png, &acc).map_err(|e| ModuleError::batch(e.to_string()))?;
+        roc_plot(&png, &acc).map_err(ModuleError::batch)?;
         files.push(png);
         Ok(files)
     }

@@ -42,7 +42,7 @@ impl Configurable for Histogram1D {
 
     fn build(p: Histogram1DParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         let title = p.title.as_deref().unwrap_or(&p.column);
-        let axis = p.binning.axis(title, None).map_err(ModuleError::batch)?;
+        let axis = p.binning.axis(title, None).map_err(ModuleError::config)?;
         Ok(Histogram1D {
             axis,
             column: p.column,

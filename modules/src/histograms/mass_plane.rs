@@ -59,7 +59,7 @@ impl Configurable for MassPlane {
         let axis = |title: &str| {
             p.binning
                 .axis(title, Some((32, 40.0, 200.0)))
-                .map_err(ModuleError::batch)
+                .map_err(ModuleError::config)
         };
         Ok(MassPlane {
             x: axis(&p.x_title)?,

@@ -56,7 +56,7 @@ impl Sink {
     pub fn new(p: SinkParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         let file = p.file.unwrap_or_else(|| ctx.label.clone());
         if file.is_empty() || Path::new(&file).is_absolute() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "file must be a relative name inside the output directory",
             ));
         }

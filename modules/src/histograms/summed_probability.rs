@@ -40,7 +40,7 @@ impl Configurable for SummedProbability {
     fn build(p: SummedProbabilityParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         let hi = MASS_MIN + CELL_WIDTH * GRID_SIZE as f64;
         let axis =
-            Axis::uniform("m(h) [GeV]", GRID_SIZE, MASS_MIN, hi).map_err(ModuleError::batch)?;
+            Axis::uniform("m(h) [GeV]", GRID_SIZE, MASS_MIN, hi).map_err(ModuleError::config)?;
         Ok(SummedProbability {
             scores: p.scores,
             axis,

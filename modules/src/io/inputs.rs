@@ -18,17 +18,17 @@ pub(crate) fn expand(patterns: &[String]) -> Result<Vec<PathBuf>, ModuleError> {
             continue;
         }
         let mut matches: Vec<PathBuf> = glob::glob(p)
-            .map_err(|e| ModuleError::batch(format!("bad file pattern '{p}': {e}")))?
+            .map_err(|e| ModuleError::config(format!("bad file pattern '{p}': {e}")))?
             .filter_map(Result::ok)
             .collect();
         if matches.is_empty() {
-            return Err(ModuleError::batch(format!("no file matches '{p}'")));
+            return Err(ModuleError::config(format!("no file matches '{p}'")));
         }
         matches.sort();
         out.extend(matches);
     }
     if out.is_empty() {
-        return Err(ModuleError::batch("no input files"));
+        return Err(ModuleError::config("no input files"));
     }
     Ok(out)
 }
@@ -44,7 +44,7 @@ pub(crate) fn check_same(
     for f in first.fields() {
         match other.field_with_name(f.name()) {
             Err(_) => {
-                return Err(ModuleError::batch(format!(
+                return Err(ModuleError::config(format!(
                     "{} has no column '{}', which {} has",
                     path.display(),
                     f.name(),
@@ -52,7 +52,7 @@ pub(crate) fn check_same(
                 )));
             }
             Ok(o) if o.data_type() != f.data_type() => {
-                return Err(ModuleError::batch(format!(
+                return Err(ModuleError::config(format!(
                     "{}: column '{}' is {}, but {} in {}",
                     path.display(),
                     f.name(),
@@ -115,7 +115,8 @@ impl BadFiles {
     ) -> Result<Option<T>, ModuleError> {
         match (opened, self.policy) {
             (Ok(t), _) => Ok(Some(t)),
-            (Err(e), OnBadFile::Fail) => Err(e),
+            // Every input file is opened while the source is built: a bad one refuses the job.
+            (Err(e), OnBadFile::Fail) => Err(ModuleError::config(e)),
             (Err(e), OnBadFile::Skip) => {
                 self.skipped.push(SkippedFile {
                     file: path.display().to_string(),
@@ -129,8 +130,8 @@ impl BadFiles {
     /// The error when no file is left.
     pub fn none_left(&self) -> ModuleError {
         match self.skipped.len() {
-            0 => ModuleError::batch("no input files"),
-            n => ModuleError::batch(format!(
+            0 => ModuleError::config("no input files"),
+            n => ModuleError::config(format!(
                 "every input file was skipped ({n}): {}",
                 self.skipped
                     .iter()

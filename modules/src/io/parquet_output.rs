@@ -134,10 +134,10 @@ fn split_column(file: &str) -> Result<Option<String>, ModuleError> {
     let end = file[start..]
         .find('}')
         .map(|e| start + e)
-        .ok_or_else(|| ModuleError::batch(format!("file '{file}': '{{' without '}}'")))?;
+        .ok_or_else(|| ModuleError::config(format!("file '{file}': '{{' without '}}'")))?;
     let column = &file[start + 1..end];
     if column.is_empty() || file[end + 1..].contains('{') {
-        return Err(ModuleError::batch(format!(
+        return Err(ModuleError::config(format!(
             "file '{file}': at most one {{column}} placeholder, naming a column"
         )));
     }
@@ -151,14 +151,14 @@ impl Configurable for ParquetOutput {
 
     fn build(p: ParquetOutputParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.file.is_empty() || std::path::Path::new(&p.file).is_absolute() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "file must be a relative path inside the output directory",
             ));
         }
         let level = ZstdLevel::try_new(p.zstd_level)
-            .map_err(|e| ModuleError::batch(format!("zstd_level: {e}")))?;
+            .map_err(|e| ModuleError::config(format!("zstd_level: {e}")))?;
         if p.row_group_size == 0 {
-            return Err(ModuleError::batch("row_group_size must be at least 1"));
+            return Err(ModuleError::config("row_group_size must be at least 1"));
         }
         let properties = WriterProperties::builder()
             .set_compression(Compression::ZSTD(level))

@@ -62,10 +62,6 @@ pub struct RootSource {
     skipped: Vec<SkippedFile>,
 }
 
-fn error(e: hh4b_rootio::RootError) -> ModuleError {
-    ModuleError::batch(e.to_string())
-}
-
 /// The indices of the named branches (all readable ones if `None`), in the tree's order.
 fn resolve(tree: &RootTree, names: Option<&[String]>) -> Result<Vec<usize>, ModuleError> {
     let Some(names) = names else {
@@ -75,7 +71,7 @@ fn resolve(tree: &RootTree, names: Option<&[String]>) -> Result<Vec<usize>, Modu
     for name in names {
         let i = tree.branch_index(name).ok_or_else(|| {
             let hint = did_you_mean(name, tree.branches().iter().map(|b| b.name.as_str()));
-            error(tree.no_branch(name, hint))
+            ModuleError::batch(tree.no_branch(name, hint))
         })?;
         out.push(i);
     }
@@ -91,7 +87,7 @@ fn open_file(
     p: &RootSourceParams,
     first: Option<(&SchemaRef, &Path)>,
 ) -> Result<(InputFile, SchemaRef), ModuleError> {
-    let tree = RootTree::open(path, &p.tree).map_err(error)?;
+    let tree = RootTree::open(path, &p.tree).map_err(ModuleError::batch)?;
     let columns = match first {
         None => resolve(&tree, p.columns.as_deref())?,
         Some((schema, _)) => {
@@ -99,7 +95,7 @@ fn open_file(
             resolve(&tree, Some(&names))?
         }
     };
-    let found = tree.schema(&columns).map_err(error)?;
+    let found = tree.schema(&columns).map_err(ModuleError::batch)?;
     if let Some((schema, first_path)) = first {
         check_same(schema, first_path, &found, path)?;
     }
@@ -189,7 +185,7 @@ impl Source for RootSource {
             self.next += rows as u64;
             let name: Arc<str> = file.tree.path().display().to_string().into();
             let batch = PendingBatch::deferred(rows, move || {
-                tree.read(&columns, start, rows).map_err(error)
+                tree.read(&columns, start, rows).map_err(ModuleError::batch)
             });
             return Ok(Some(batch.in_part(part).from_input(name, Some(start))));
         }

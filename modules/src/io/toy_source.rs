@@ -102,7 +102,7 @@ pub struct ToySource {
 pub fn parse_process(name: &str) -> Result<Process, ModuleError> {
     name.parse::<Process>().map_err(|_| {
         let names: Vec<&str> = Process::all().iter().map(|p| p.name()).collect();
-        ModuleError::batch(format!(
+        ModuleError::config(format!(
             "unknown process '{name}'{} (known: {})",
             did_you_mean(name, names.iter().copied()),
             names.join(", ")
@@ -125,19 +125,19 @@ impl Configurable for ToySource {
             }],
             (None, None, false) => p.samples,
             _ => {
-                return Err(ModuleError::batch(
+                return Err(ModuleError::config(
                     "give either `process` and `events`, or `samples` (a list of { process, events })",
                 ));
             }
         };
         if p.part_events == 0 {
-            return Err(ModuleError::batch("part_events must be at least 1"));
+            return Err(ModuleError::config("part_events must be at least 1"));
         }
         let mut stretches: Vec<Stretch> = Vec::new();
         for s in &samples {
             let process = parse_process(&s.process)?;
             if stretches.iter().any(|t| t.generator.process() == process) {
-                return Err(ModuleError::batch(format!(
+                return Err(ModuleError::config(format!(
                     "process '{}' is listed twice in samples",
                     s.process
                 )));
@@ -147,10 +147,10 @@ impl Configurable for ToySource {
                 .checked_add(s.events)
                 .filter(|&e| e <= i64::MAX as u64)
                 .ok_or_else(|| {
-                    ModuleError::batch("first_event + events does not fit a 64-bit event number")
+                    ModuleError::config("first_event + events does not fit a 64-bit event number")
                 })?;
             if let Some(ht) = s.min_parton_ht.filter(|ht| !(ht.is_finite() && *ht >= 0.0)) {
-                return Err(ModuleError::batch(format!(
+                return Err(ModuleError::config(format!(
                     "sample '{}': min_parton_ht = {ht} must be a finite number of GeV, at least 0",
                     s.process
                 )));
@@ -177,10 +177,6 @@ impl Configurable for ToySource {
             current: 0,
         })
     }
-}
-
-fn toy_error(e: hh4b_toygen::ToyError) -> ModuleError {
-    ModuleError::batch(e.to_string())
 }
 
 impl Source for ToySource {
@@ -219,7 +215,7 @@ impl Source for ToySource {
                 }
                 let (generator, label) = (stretch.generator.clone(), stretch.label.clone());
                 let batch = PendingBatch::deferred(kept.len(), move || {
-                    generator.generate_events(&kept).map_err(toy_error)
+                    generator.generate_events(&kept).map_err(ModuleError::batch)
                 });
                 return Ok(Some(batch.in_part(part).from_input(label, None)));
             }
@@ -232,7 +228,9 @@ impl Source for ToySource {
             let label = stretch.label.clone();
             stretch.next += rows as u64;
             let batch = PendingBatch::deferred(rows, move || {
-                generator.generate_batch(first, rows).map_err(toy_error)
+                generator
+                    .generate_batch(first, rows)
+                    .map_err(ModuleError::batch)
             });
             return Ok(Some(batch.in_part(part).from_input(label, None)));
         }

@@ -85,7 +85,7 @@ impl Configurable for NtupleJets {
     fn build(p: NtupleJetsParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         for name in p.products.keys() {
             if !EXTRAS.iter().any(|(e, _)| e == name) {
-                return Err(ModuleError::batch(format!(
+                return Err(ModuleError::config(format!(
                     "products: unknown product '{name}'{} (products: {})",
                     did_you_mean(name, EXTRAS.iter().map(|(e, _)| *e)),
                     EXTRAS.map(|(e, _)| e).join(", ")

@@ -85,7 +85,7 @@ pub struct TrimmingParams {
 impl JetParams {
     /// Checks what the clustering library does not (cuts and substructure settings).
     pub(crate) fn validate(&self) -> Result<(), ModuleError> {
-        let bad = |what: &str, v: f64| ModuleError::batch(format!("{what} = {v} is not allowed"));
+        let bad = |what: &str, v: f64| ModuleError::config(format!("{what} = {v} is not allowed"));
         if !(self.pt_min.is_finite() && self.pt_min >= 0.0) {
             return Err(bad("pt_min", self.pt_min));
         }

@@ -77,7 +77,7 @@ impl<A: JetAlgorithm> Configurable for JetProducer<A> {
     fn build(params: JetParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         params.validate()?;
         let definition = JetDefinition::new(A::ALGORITHM, params.radius)
-            .map_err(|e| ModuleError::batch(format!("radius: {e}")))?;
+            .map_err(|e| ModuleError::config(format!("radius: {e}")))?;
         let spec = EventSpec {
             definition,
             pt_min: params.pt_min,
@@ -203,7 +203,7 @@ impl<A: JetAlgorithm> Producer for JetProducer<A> {
                             ),
                         )
                     }
-                    BadInput::Jets(e) => ModuleError::event(row, e.to_string()),
+                    BadInput::Jets(e) => ModuleError::event(row, e),
                 })
             })
             .collect::<Result<_, _>>()?;

@@ -45,10 +45,10 @@ impl Configurable for DiagonalCorrection {
 
     fn build(p: DiagonalCorrectionParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let text = std::fs::read_to_string(&p.file).map_err(|e| {
-            ModuleError::batch(format!("cannot read correction file '{}': {e}", p.file))
+            ModuleError::config(format!("cannot read correction file '{}': {e}", p.file))
         })?;
         let correction = Correction::from_json(&text).map_err(|e| {
-            ModuleError::batch(format!("correction file '{}' is not valid: {e}", p.file))
+            ModuleError::config(format!("correction file '{}' is not valid: {e}", p.file))
         })?;
         Ok(DiagonalCorrection { p, correction })
     }

@@ -76,8 +76,7 @@ impl Configurable for DiagonalCorrectionDerive {
             m_edges: p.m_edges.clone(),
             delta_edges: p.delta_edges.clone(),
         };
-        let empty =
-            CorrectionBuilder::new(binning).map_err(|e| ModuleError::batch(e.to_string()))?;
+        let empty = CorrectionBuilder::new(binning).map_err(ModuleError::config)?;
         let file = p
             .file
             .clone()
@@ -129,7 +128,7 @@ impl Analyzer for DiagonalCorrectionDerive {
             let grid = Grid::from_scores(s)
                 .map_err(|e| ModuleError::event(row, format!("column '{}': {e}", p.scores)))?;
             acc.fill(d, m1, m2, &grid, w)
-                .map_err(|e| ModuleError::event(row, e.to_string()))?;
+                .map_err(|e| ModuleError::event(row, e))?;
         }
         Ok(())
     }

@@ -39,7 +39,7 @@ impl Configurable for MassEnsemble {
 
     fn build(p: MassEnsembleParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.d.is_empty() || p.d.len() != p.m1.len() || p.d.len() != p.m2.len() {
-            return Err(ModuleError::batch(format!(
+            return Err(ModuleError::config(format!(
                 "d, m1 and m2 need one column per model, the same number each (got {}, {}, {})",
                 p.d.len(),
                 p.m1.len(),

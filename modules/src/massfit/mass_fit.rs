@@ -62,7 +62,7 @@ impl Configurable for MassFit {
     fn build(p: MassFitParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let config = p.fit.0;
         if config.start_sigmas.is_empty() || config.secondary_start_sigmas.is_empty() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "start_sigmas and secondary_start_sigmas need at least one width",
             ));
         }

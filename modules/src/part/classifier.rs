@@ -13,14 +13,14 @@
 //! and discriminants (never NaN) and are counted ([`ParTClassifier::events_without_particles`]).
 
 use super::event_features::{EVENT_PRODUCTS, PARTICLE_PRODUCTS};
-use crate::onnx::synthetic_items;
-use crate::onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use hh4b_framework::arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, Int32Array};
 use hh4b_framework::arrow::buffer::NullBuffer;
 use hh4b_framework::arrow::datatypes::{DataType, Field};
 use hh4b_framework::{
     BuildContext, ColumnSpec, Configurable, EventBatch, ModuleError, Producer, ProductSpec,
 };
+use hh4b_onnx::synthetic_items;
+use hh4b_onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use hh4b_weaver::{
     BatchInputs, DataConfig, Evaluator, InputError, InputGroup, Length, common_length,
 };
@@ -100,28 +100,27 @@ impl Configurable for ParTClassifier {
 
     fn build(p: ParTClassifierParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         if p.batch_size.is_some() {
-            return Err(ModuleError::batch(crate::onnx::RENAMED_BATCH_SIZE));
+            return Err(ModuleError::config(crate::RENAMED_BATCH_SIZE));
         }
         if p.models.is_empty() || p.items_per_call == 0 {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "'models' must name at least one file and items_per_call be at least 1",
             ));
         }
         if p.signal_classes >= p.classes {
-            return Err(ModuleError::batch(format!(
+            return Err(ModuleError::config(format!(
                 "signal_classes ({}) must be below classes ({}): the next class is QCD",
                 p.signal_classes, p.classes
             )));
         }
-        let config =
-            DataConfig::from_path(&p.data_config).map_err(|e| ModuleError::batch(e.to_string()))?;
+        let config = DataConfig::from_path(&p.data_config).map_err(ModuleError::config)?;
         let models = p
             .models
             .iter()
-            .map(|m| OnnxModel::shared(m).map_err(|e| ModuleError::batch(e.to_string())))
+            .map(|m| OnnxModel::shared(m).map_err(ModuleError::config))
             .collect::<Result<Vec<_>, _>>()?;
         let at_config = |message: String| {
-            ModuleError::batch(format!(
+            ModuleError::config(format!(
                 "data config '{}': {message}",
                 p.data_config.display()
             ))
@@ -141,7 +140,7 @@ impl Configurable for ParTClassifier {
         }
         for m in &models {
             m.expect_inputs(&expected)
-                .map_err(|e| ModuleError::batch(format!("{e} (from the data config)")))?;
+                .map_err(|e| ModuleError::config(format!("{e} (from the data config)")))?;
         }
         let group_refs: Vec<&InputGroup> = groups.iter().filter_map(|g| config.input(g)).collect();
         common_length(&group_refs).map_err(|e| at_config(e.to_string()))?;
@@ -191,8 +190,9 @@ impl ParTClassifier {
         let item = synthetic_items(&self.models[0], 1, 1).remove(0);
         for m in &self.models {
             let rows = run_items(m, std::slice::from_ref(&item), self.batching)
-                .map_err(|e| ModuleError::batch(e.to_string()))?;
-            self.check_row(m, rows.first().map_or(&[][..], Vec::as_slice))?;
+                .map_err(ModuleError::config)?;
+            self.check_row(m, rows.first().map_or(&[][..], Vec::as_slice))
+                .map_err(ModuleError::config)?;
         }
         Ok(())
     }
@@ -291,8 +291,7 @@ impl Producer for ParTClassifier {
         self.empty.fetch_add(empty as u64, Ordering::Relaxed);
         let mut per_model = Vec::with_capacity(self.models.len());
         for m in &self.models {
-            let rows = run_items(m, &items, self.batching)
-                .map_err(|e| ModuleError::batch(e.to_string()))?;
+            let rows = run_items(m, &items, self.batching).map_err(ModuleError::batch)?;
             for row in &rows {
                 self.check_row(m, row)?;
             }

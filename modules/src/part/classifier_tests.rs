@@ -8,7 +8,7 @@ use hh4b_framework::harness::{BatchBuilder, configure, produce};
 use std::path::Path;
 
 fn tiny() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/part/part_tiny.onnx")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../onnx/tests/fixtures/part/part_tiny.onnx")
 }
 
 /// The paper's data config in ../shared (CI has it).

@@ -62,7 +62,7 @@ impl Configurable for BoostedTrigger {
             .iter()
             .any(|x| x.is_nan())
         {
-            return Err(ModuleError::batch("thresholds must be numbers"));
+            return Err(ModuleError::config("thresholds must be numbers"));
         }
         Ok(BoostedTrigger {
             pt: format!("{}.pt", p.jets),

@@ -55,13 +55,13 @@ impl Configurable for BTagCount {
     fn build(p: BTagCountParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let selection = JetSelection::new(&p.jets, p.jet_pt_min, p.jet_abs_eta_max)?;
         if p.min_count == 0 || p.min_count > p.n_leading {
-            return Err(ModuleError::batch(format!(
+            return Err(ModuleError::config(format!(
                 "min_count = {} must be in 1..=n_leading ({})",
                 p.min_count, p.n_leading
             )));
         }
         if p.score_min.is_nan() {
-            return Err(ModuleError::batch("score_min must be a number"));
+            return Err(ModuleError::config("score_min must be a number"));
         }
         Ok(BTagCount { p, selection })
     }

@@ -54,12 +54,12 @@ impl Configurable for FourJet {
     fn build(p: FourJetParams, _ctx: &BuildContext) -> Result<Self, ModuleError> {
         let selection = JetSelection::new(&p.jets, p.jet_pt_min, p.jet_abs_eta_max)?;
         if p.leading_pt_min.is_empty() || p.leading_pt_min.iter().any(|x| x.is_nan()) {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "leading_pt_min must list at least one number",
             ));
         }
         if p.ht_min.is_nan() {
-            return Err(ModuleError::batch("ht_min must be a number"));
+            return Err(ModuleError::config("ht_min must be a number"));
         }
         Ok(FourJet { p, selection })
     }

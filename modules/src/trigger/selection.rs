@@ -32,7 +32,7 @@ impl JetSelection {
         jet_abs_eta_max: f64,
     ) -> Result<Self, ModuleError> {
         if jet_pt_min.is_nan() || jet_abs_eta_max.is_nan() {
-            return Err(ModuleError::batch(
+            return Err(ModuleError::config(
                 "jet_pt_min and jet_abs_eta_max must be numbers",
             ));
         }

@@ -465,8 +465,8 @@ fn roles_around(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::bias_softmax::fuse_bias_softmaxes;
-    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+    use crate::bias_softmax::fuse_bias_softmaxes;
+    use crate::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
 
     const PLAIN: Roles = Roles {
         batch: 0,

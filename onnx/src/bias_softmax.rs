@@ -207,7 +207,7 @@ fn scores_and_bias(model: &TypedModel, id: usize) -> TractResult<Option<(OutletI
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+    use crate::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
 
     /// `BiasSoftmax` alone as a model over an `x` of `shape` and a bias of `bias_shape`.
     fn run_alone(

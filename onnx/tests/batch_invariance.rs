@@ -6,8 +6,8 @@
 mod common;
 
 use common::shared_model;
-use hh4b_modules::onnx::synthetic_items;
-use hh4b_modules::onnx::{Batching, OnnxModel, SequenceItem, run_items};
+use hh4b_onnx::synthetic_items;
+use hh4b_onnx::{Batching, OnnxModel, SequenceItem, run_items};
 use std::path::{Path, PathBuf};
 
 /// Item lengths around the multiples of the SIMD widths and up to the models' 128 particles.

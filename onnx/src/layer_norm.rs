@@ -218,7 +218,7 @@ fn last_axis_layer_norm(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+    use crate::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
     use tract_onnx::tract_core::ops::math::{add, mul};
 
     #[test]

@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests of the ONNX runner and the SophonAK4 tagger.
+//! Helpers shared by the integration tests of the ONNX runner and of the SophonAK4 module
+//! (`modules/tests/sophon_parity.rs` includes this file by path).
 
 use std::path::PathBuf;
 

@@ -370,7 +370,7 @@ fn single_successor(model: &TypedModel, id: usize) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
+    use crate::test_models::{max_difference, run, tiny_part, tiny_part_inputs, values};
 
     #[test]
     fn a_layer_is_bias_plus_product_then_gelu_on_strided_rows() {

@@ -433,7 +433,7 @@ fn concatenated_coordinates(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::onnx::test_models::{max_difference, run, tiny_part, tiny_part_inputs};
+    use crate::test_models::{max_difference, run, tiny_part, tiny_part_inputs};
 
     fn scatter(
         data: &mut [f32],

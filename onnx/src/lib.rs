@@ -1,4 +1,7 @@
-//! The generic ONNX runner on tract, shared by every model module (SophonAK4, ParT).
+//! hh4b-onnx: the ONNX runner on tract that every model module (SophonAK4, ParT) shares.
+//!
+//! It knows nothing of events or of the framework: a model file in, items of particles (or
+//! constituents) in, one row of scores per item out.
 //!
 //! [`OnnxModel::shared`] loads a file once per process, folding exporter-made `If` nodes on
 //! the way ([`fold_if`]) and rewriting what tract runs slowly after its decluttering: faster
@@ -31,7 +34,3 @@ pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};
 pub use passes::Pass;
 pub use runner::{Batching, SequenceItem, plan_batches, profile_items, run_items};
 pub use synthetic::synthetic_items;
-
-/// What a model module (`ParTClassifier`, `SophonAK4`) says to the former `batch_size` key.
-pub const RENAMED_BATCH_SIZE: &str = "batch_size is now items_per_call: the events (jets) per \
-     model call; the job's events per batch are [process] batch_size";

@@ -3,7 +3,7 @@
 mod common;
 
 use common::shared_model;
-use hh4b_modules::onnx::{Batching, OnnxModel, Pass, SequenceItem, fold_static_ifs, run_items};
+use hh4b_onnx::{Batching, OnnxModel, Pass, SequenceItem, fold_static_ifs, run_items};
 use tract_onnx::pb::tensor_shape_proto::{Dimension, dimension};
 use tract_onnx::pb::type_proto::{Tensor as TensorType, Value};
 use tract_onnx::pb::{

@@ -2,7 +2,7 @@
 //! unit tests of the loader's graph passes (each pass is checked against tract's own
 //! evaluation of the same graph).
 
-use crate::onnx::fold_static_ifs;
+use crate::fold_static_ifs;
 use tract_onnx::prelude::*;
 
 /// `tests/fixtures/part/part_tiny.onnx`, its `If` folded, decluttered by tract.

@@ -4,7 +4,7 @@
 //! exports) and the committed toy model (`models/part_toy_seed1.onnx`,
 //! `tests/fixtures/part/reference_toy_seed1.json`, made by `training/part_parity.py` too).
 
-use hh4b_modules::onnx::{Batching, OnnxModel, Pass, SequenceItem, run_items};
+use hh4b_onnx::{Batching, OnnxModel, Pass, SequenceItem, run_items};
 use std::path::PathBuf;
 
 const TOLERANCE: f32 = 1e-4;
