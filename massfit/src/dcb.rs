@@ -1,6 +1,7 @@
 //! The one-dimensional double-sided crystal ball (DCB): a unit Gaussian core with power-law
 //! tails on both sides, continuous with a continuous first derivative.
 
+use crate::exp_ln::{exp, ln};
 use serde::{Deserialize, Serialize};
 
 /// Tail parameters of the DCB: the tails start `alpha` core widths from the mean and fall
@@ -20,7 +21,7 @@ pub struct Tails {
 /// The DCB at the standardised coordinate t = (x − μ)/σ, with its peak value 1 at t = 0 (not
 /// normalised: a caller that needs a density integrates it over its region).
 pub fn double_sided_crystal_ball(t: f64, tails: &Tails) -> f64 {
-    log_dcb(t, tails).value.exp()
+    exp(log_dcb(t, tails).value)
 }
 
 /// Logarithm of the DCB at a point and its partial derivatives, for the analytic Jacobian.
@@ -38,47 +39,41 @@ pub(crate) struct LogDcb {
 }
 
 /// ln DCB at the standardised coordinate t = (x − μ)/σ; the peak value is 1 (log 0).
+///
+/// Without branches: both sides are computed and the right one selected, so a loop over
+/// cells vectorises (the core and either tail sit side by side in one vector).
+#[inline(always)]
 pub(crate) fn log_dcb(t: f64, tails: &Tails) -> LogDcb {
-    if t < -tails.alpha_lo {
-        let (value, d_w, d_alpha, d_n) = log_tail(-t, tails.alpha_lo, tails.n_lo);
-        LogDcb {
-            value,
-            d_t: -d_w,
-            d_alpha_lo: d_alpha,
-            d_n_lo: d_n,
-            ..LogDcb::default()
-        }
-    } else if t > tails.alpha_hi {
-        let (value, d_w, d_alpha, d_n) = log_tail(t, tails.alpha_hi, tails.n_hi);
-        LogDcb {
-            value,
-            d_t: d_w,
-            d_alpha_hi: d_alpha,
-            d_n_hi: d_n,
-            ..LogDcb::default()
-        }
+    let low = t < -tails.alpha_lo;
+    let high = t > tails.alpha_hi;
+    // The tail on t's side, at distance w = |t| from the mean (in σ): −α²/2 − n ln z with
+    // z = 1 + α (w − α)/n, which matches the Gaussian's value and slope at w = α.
+    let (sign, alpha, n) = if low {
+        (-1.0, tails.alpha_lo, tails.n_lo)
     } else {
-        LogDcb {
-            value: -0.5 * t * t,
-            d_t: -t,
-            ..LogDcb::default()
-        }
+        (1.0, tails.alpha_hi, tails.n_hi)
+    };
+    let w = sign * t;
+    let z = if low || high {
+        1.0 + alpha * (w - alpha) / n
+    } else {
+        1.0
+    };
+    let ln_z = ln(z);
+    let inv_z = 1.0 / z;
+    let tail_value = -0.5 * alpha * alpha - n * ln_z;
+    // ∂/∂α and ∂/∂n of the tail, on the side it is on.
+    let d_alpha = -alpha - (w - 2.0 * alpha) * inv_z;
+    let d_n = -ln_z + (z - 1.0) * inv_z;
+    let core = !(low || high);
+    LogDcb {
+        value: if core { -0.5 * t * t } else { tail_value },
+        d_t: if core { -t } else { -sign * alpha * inv_z },
+        d_alpha_lo: if low { d_alpha } else { 0.0 },
+        d_n_lo: if low { d_n } else { 0.0 },
+        d_alpha_hi: if high { d_alpha } else { 0.0 },
+        d_n_hi: if high { d_n } else { 0.0 },
     }
-}
-
-/// Log of the tail at distance w > α (in σ) from the mean: −α²/2 − n ln z with
-/// z = 1 + α (w − α)/n, which matches the Gaussian's value and slope at w = α.
-/// Returns (ln f, ∂/∂w, ∂/∂α, ∂/∂n).
-fn log_tail(w: f64, alpha: f64, n: f64) -> (f64, f64, f64, f64) {
-    let z = 1.0 + alpha * (w - alpha) / n;
-    let ln_z = z.ln();
-    let value = -0.5 * alpha * alpha - n * ln_z;
-    (
-        value,
-        -alpha / z,
-        -alpha - (w - 2.0 * alpha) / z,
-        -ln_z + (z - 1.0) / z,
-    )
 }
 
 #[cfg(test)]

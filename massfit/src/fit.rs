@@ -8,7 +8,7 @@ use crate::grid::{
 use crate::lm::{LmConfig, minimize};
 use crate::model::{
     BACKGROUND_LOWER, BACKGROUND_UPPER, Background, GridProblem, PEAK_AMPLITUDE, PEAK_LOWER,
-    PEAK_PARAMS, PEAK_UPPER, Peak,
+    PEAK_PARAMS, PEAK_UPPER, Peak, Rows,
 };
 use serde::{Deserialize, Serialize};
 
@@ -242,10 +242,9 @@ const UPPER_CELLS: [usize; N_MASS_CLASSES] = {
 };
 
 /// The problem of the primary stage: peak pair plus background on all cells.
-fn primary_problem(data: &[f64; N_CELLS]) -> GridProblem<'_> {
+fn primary_problem(data: &[f64; N_CELLS]) -> GridProblem {
     GridProblem {
-        target: data,
-        cells: &UPPER_CELLS,
+        rows: Rows::upper(data, &UPPER_CELLS),
         peak: true,
         background: true,
     }
@@ -348,8 +347,7 @@ fn fit_secondary(
     let (i, j) = strongest_local_max(&residual, masked, threshold)?;
 
     let problem = GridProblem {
-        target: &residual,
-        cells: &unmasked,
+        rows: Rows::upper(&residual, &unmasked),
         peak: true,
         background: false,
     };

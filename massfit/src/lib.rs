@@ -9,10 +9,12 @@
 mod correction;
 mod dcb;
 mod ensemble;
+mod exp_ln;
 mod fit;
 mod grid;
 mod lm;
 mod model;
+mod simd;
 
 pub use correction::{Correction, CorrectionBinning, CorrectionBuilder, CorrectionError};
 pub use dcb::{Tails, double_sided_crystal_ball};

@@ -5,6 +5,7 @@
 //! solved for the others, and the trial point is clipped back into the box. A parameter with
 //! equal bounds is therefore fixed, which is how the peak-exchange refit holds a shape.
 
+use crate::simd::{self, Kernel};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -24,7 +25,11 @@ pub(crate) trait Residuals {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LmConfig {
-    /// Most accepted-or-rejected steps before giving up.
+    /// Most accepted-or-rejected steps before giving up. scipy's `least_squares` allows 100 n
+    /// evaluations (1 700 for the primary fit's 17 parameters); at 200 steps 2.8 % of the
+    /// main job's fits were still crawling along a flat valley, and 55 of those 5 818 went on
+    /// to move by more than 1 GeV; at 600, 0.6–0.9 % reach the cap, for 2 % more time
+    /// (BENCHMARKS.md, "The main job's first pass").
     pub max_iterations: usize,
     /// Stop when an accepted step lowers χ² by less than this fraction.
     pub ftol: f64,
@@ -43,7 +48,7 @@ pub struct LmConfig {
 impl Default for LmConfig {
     fn default() -> Self {
         Self {
-            max_iterations: 200,
+            max_iterations: 600,
             ftol: 1e-8,
             xtol: 1e-8,
             gtol: 1e-8,
@@ -113,7 +118,12 @@ pub(crate) fn minimize(
     let mut stall = StallWindow::new(cfg.stall_steps);
 
     'outer: while iterations < cfg.max_iterations {
-        normal_equations(&jac, &r, m, n, &mut normal, &mut grad);
+        simd::run(NormalEquations {
+            jac: &jac,
+            r: &r,
+            a: &mut normal,
+            g: &mut grad,
+        });
         free.clear();
         free.extend((0..n).filter(|&k| {
             let pinned_low = p[k] <= lower[k] && grad[k] > 0.0;
@@ -237,7 +247,9 @@ fn sum_sq(r: &[f64]) -> f64 {
 }
 
 /// a · b with eight partial sums, which the compiler keeps in vector registers (a single
-/// running sum is a chain of dependent additions it may not reorder).
+/// running sum is a chain of dependent additions it may not reorder). The order of the sums
+/// is fixed, so every vector width gives the same bits.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     const LANES: usize = 8;
     let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
@@ -261,16 +273,29 @@ fn quad(a: &[f64], d: &[f64], n: usize) -> f64 {
     (0..n).map(|k| d[k] * dot(&a[k * n..(k + 1) * n], d)).sum()
 }
 
-/// JᵀJ and the half-gradient Jᵀr from the parameter-major Jacobian (m residuals, n
-/// parameters).
-fn normal_equations(jac: &[f64], r: &[f64], m: usize, n: usize, a: &mut [f64], g: &mut [f64]) {
-    let column = |k: usize| &jac[k * m..(k + 1) * m];
-    for k in 0..n {
-        g[k] = dot(column(k), r);
-        for l in k..n {
-            let v = dot(column(k), column(l));
-            a[k * n + l] = v;
-            a[l * n + k] = v;
+/// JᵀJ (into `a`, n × n) and the half-gradient Jᵀr (into `g`) from the parameter-major
+/// Jacobian of m residuals and n parameters.
+struct NormalEquations<'a> {
+    jac: &'a [f64],
+    r: &'a [f64],
+    a: &'a mut [f64],
+    g: &'a mut [f64],
+}
+
+impl Kernel for NormalEquations<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let (m, n) = (self.r.len(), self.g.len());
+        let column = |k: usize| &self.jac[k * m..(k + 1) * m];
+        for k in 0..n {
+            self.g[k] = dot(column(k), self.r);
+            for l in k..n {
+                let v = dot(column(k), column(l));
+                self.a[k * n + l] = v;
+                self.a[l * n + k] = v;
+            }
         }
     }
 }
@@ -360,6 +385,39 @@ mod tests {
         let t: Vec<f64> = (0..20).map(|k| k as f64 * 0.25).collect();
         let y = t.iter().map(|t| 3.0 * (-0.7 * t).exp()).collect();
         Exp { t, y }
+    }
+
+    #[test]
+    fn normal_equations_give_the_same_bits_on_every_instruction_set() {
+        use crate::simd::Isa;
+        let (m, n) = (37, 5);
+        let jac: Vec<f64> = (0..m * n).map(|k| (k as f64 * 0.37).sin()).collect();
+        let r: Vec<f64> = (0..m).map(|k| (k as f64 * 1.3).cos()).collect();
+        let solve = |isa| {
+            let (mut a, mut g) = (vec![0.0; n * n], vec![0.0; n]);
+            let kernel = NormalEquations {
+                jac: &jac,
+                r: &r,
+                a: &mut a,
+                g: &mut g,
+            };
+            simd::run_on(isa, kernel);
+            (a, g)
+        };
+        let (a, g) = solve(Isa::Baseline);
+        let column = |k: usize| &jac[k * m..(k + 1) * m];
+        let plain = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| x * y).sum::<f64>();
+        assert!((g[2] - plain(column(2), &r)).abs() < 1e-12);
+        assert!((a[n + 3] - plain(column(1), column(3))).abs() < 1e-12);
+        for isa in Isa::available() {
+            let (a_isa, g_isa) = solve(isa);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                (bits(&a_isa), bits(&g_isa)),
+                (bits(&a), bits(&g)),
+                "{isa:?}"
+            );
+        }
     }
 
     #[test]

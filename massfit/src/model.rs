@@ -2,8 +2,10 @@
 //! the symmetric smooth background, with their bounds and analytic Jacobian.
 
 use crate::dcb::{Tails, log_dcb};
+use crate::exp_ln::exp;
 use crate::grid::{GRID_SIZE, MASS_MAX, MASS_MIN, cell_centre};
 use crate::lm::Residuals;
+use crate::simd::{self, Kernel};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_4;
 
@@ -127,7 +129,7 @@ impl Peak {
 
     /// The peak plus its mirror, DCB_2D(x, y) + DCB_2D(y, x), at (x, y) GeV.
     pub fn pair_value(&self, x: f64, y: f64) -> f64 {
-        PeakTerms::new(&self.to_params()).pair(x, y, None)
+        PeakTerms::new(&self.to_params()).pair(x, y).0
     }
 
     /// The centre folded to m1 ≤ m2.
@@ -179,93 +181,166 @@ impl Background {
     }
 }
 
+/// Rows evaluated together: the fit's loops run over blocks of this many cells, computed
+/// side by side in local arrays, which the compiler turns into vector instructions.
+const LANES: usize = 8;
+type Lanes = [f64; LANES];
+
+/// The cells a problem sums over, as columns, padded to whole blocks of [`LANES`] with rows
+/// of weight 0 (their residuals and partials are 0, so they change no sum).
+pub(crate) struct Rows {
+    /// Cell centre along m_h1, GeV.
+    x: Vec<f64>,
+    /// Cell centre along m_h2, GeV.
+    y: Vec<f64>,
+    /// Residual weight: √2 for an off-diagonal cell of the upper triangle (it stands for
+    /// itself and its mirror), 1 on the diagonal and when every cell is listed.
+    weight: Vec<f64>,
+    /// Target value.
+    target: Vec<f64>,
+    /// x + y, for the background.
+    sum: Vec<f64>,
+    /// ln x + ln y, for the background.
+    log_sum: Vec<f64>,
+}
+
+impl Rows {
+    /// The cells (row-major indices, i ≤ j) of a symmetric target, each weighted for itself
+    /// and its mirror: Σ r² is then the sum over the full grid at half the cost.
+    pub fn upper(target: &[f64], cells: &[usize]) -> Self {
+        let weight = |cell: usize| {
+            if cell / GRID_SIZE == cell % GRID_SIZE {
+                1.0
+            } else {
+                std::f64::consts::SQRT_2
+            }
+        };
+        Self::new(cells.iter().map(|&c| (c, weight(c), target[c])))
+    }
+
+    /// Every cell of the grid, unit weights and zero targets: the residuals are the model.
+    fn whole_grid() -> Self {
+        Self::new((0..GRID_SIZE * GRID_SIZE).map(|c| (c, 1.0, 0.0)))
+    }
+
+    fn new(cells: impl Iterator<Item = (usize, f64, f64)>) -> Self {
+        let mut rows = Self {
+            x: Vec::new(),
+            y: Vec::new(),
+            weight: Vec::new(),
+            target: Vec::new(),
+            sum: Vec::new(),
+            log_sum: Vec::new(),
+        };
+        for (cell, weight, target) in cells {
+            rows.push(
+                cell_centre(cell / GRID_SIZE),
+                cell_centre(cell % GRID_SIZE),
+                weight,
+                target,
+            );
+        }
+        // Padding sits at a cell centre so that every value stays finite.
+        while rows.x.len() % LANES != 0 {
+            rows.push(cell_centre(0), cell_centre(0), 0.0, 0.0);
+        }
+        rows
+    }
+
+    fn push(&mut self, x: f64, y: f64, weight: f64, target: f64) {
+        self.x.push(x);
+        self.y.push(y);
+        self.weight.push(weight);
+        self.target.push(target);
+        self.sum.push(x + y);
+        self.log_sum.push(x.ln() + y.ln());
+    }
+
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+}
+
 /// Which components a least-squares problem fits, and on which cells.
 ///
-/// Parameters are laid out as the peak's (if any), then the background's (if any). Model
-/// and targets are symmetric, so only cells with i ≤ j are listed and each off-diagonal one
-/// stands for itself and its mirror: its residual is weighted by √2, which makes Σ r² the
-/// sum over the full grid at half the cost.
-pub(crate) struct GridProblem<'a> {
-    /// Target value of every cell, row-major (symmetric).
-    pub target: &'a [f64],
-    /// Cells (row-major indices, i ≤ j) that enter the sum of squares.
-    pub cells: &'a [usize],
+/// Parameters are laid out as the peak's (if any), then the background's (if any).
+pub(crate) struct GridProblem {
+    /// The cells that enter the sum of squares.
+    pub rows: Rows,
     /// Fit the peak pair.
     pub peak: bool,
     /// Fit the background.
     pub background: bool,
 }
 
-impl GridProblem<'_> {
+impl GridProblem {
     /// Model value at every cell of the grid for parameters `p` (row-major, 256 values).
     pub fn model_values(&self, p: &[f64]) -> Vec<f64> {
-        let (peak, background) = self.terms(p);
-        (0..GRID_SIZE * GRID_SIZE)
-            .map(|cell| cell_value(peak.as_ref(), background.as_ref(), cell, None))
-            .collect()
-    }
-
-    /// The components' per-call precomputation for parameters `p`.
-    fn terms(&self, p: &[f64]) -> (Option<PeakTerms>, Option<BackgroundTerms>) {
-        let offset = PEAK_PARAMS * usize::from(self.peak);
-        (
-            self.peak.then(|| PeakTerms::new(p)),
-            self.background.then(|| BackgroundTerms::new(&p[offset..])),
-        )
+        let whole = GridProblem {
+            rows: Rows::whole_grid(),
+            ..*self
+        };
+        let mut values = vec![0.0; whole.rows.len()];
+        whole.eval(p, &mut values, None);
+        values
     }
 }
 
-/// Model value at one cell; writes the partials to `grad` (peak's, then background's) if given.
-fn cell_value(
-    peak: Option<&PeakTerms>,
-    background: Option<&BackgroundTerms>,
-    cell: usize,
-    mut grad: Option<&mut [f64]>,
-) -> f64 {
-    let (i, j) = (cell / GRID_SIZE, cell % GRID_SIZE);
-    let mut value = 0.0;
-    let mut offset = 0;
-    if let Some(peak) = peak {
-        let (x, y) = (cell_centre(i), cell_centre(j));
-        value += peak.pair(x, y, grad.as_deref_mut().map(|g| &mut g[..PEAK_PARAMS]));
-        offset = PEAK_PARAMS;
-    }
-    if let Some(bg) = background {
-        value += bg.value(i, j, grad.map(|g| &mut g[offset..]));
-    }
-    value
+/// One evaluation of a [`GridProblem`]: residuals into `r`, and the weighted partials,
+/// parameter-major (`jac[k * m + row]`), into `jac`, a block of rows at a time.
+struct GridEvaluation<'a> {
+    problem: &'a GridProblem,
+    p: &'a [f64],
+    r: &'a mut [f64],
+    jac: &'a mut [f64],
 }
 
-impl Residuals for GridProblem<'_> {
+impl Kernel for GridEvaluation<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        let Self { problem, p, r, jac } = self;
+        let rows = &problem.rows;
+        let m = rows.len();
+        r.fill(0.0);
+        let mut columns = jac;
+        if problem.peak {
+            let (peak_columns, rest) = columns.split_at_mut(PEAK_PARAMS * m);
+            PeakTerms::new(p).add_to(rows, r, peak_columns);
+            columns = rest;
+        }
+        if problem.background {
+            let offset = PEAK_PARAMS * usize::from(problem.peak);
+            BackgroundTerms::new(&p[offset..]).add_to(rows, r, columns);
+        }
+        for (row, r) in r.iter_mut().enumerate() {
+            *r = rows.weight[row] * (*r - rows.target[row]);
+        }
+    }
+}
+
+impl Residuals for GridProblem {
     fn n_residuals(&self) -> usize {
-        self.cells.len()
+        self.rows.len()
     }
 
     fn n_params(&self) -> usize {
         PEAK_PARAMS * usize::from(self.peak) + BACKGROUND_PARAMS * usize::from(self.background)
     }
 
-    fn eval(&self, p: &[f64], r: &mut [f64], mut jac: Option<&mut [f64]>) {
-        let (m, n) = (self.cells.len(), self.n_params());
-        let (peak, background) = self.terms(p);
-        let mut grad = [0.0; PEAK_PARAMS + BACKGROUND_PARAMS];
-        let grad = &mut grad[..n];
-        for (row, &cell) in self.cells.iter().enumerate() {
-            let weight = if cell / GRID_SIZE == cell % GRID_SIZE {
-                1.0
-            } else {
-                std::f64::consts::SQRT_2
-            };
-            grad.fill(0.0);
-            let wanted = jac.is_some().then_some(&mut *grad);
-            let value = cell_value(peak.as_ref(), background.as_ref(), cell, wanted);
-            r[row] = weight * (value - self.target[cell]);
-            if let Some(jac) = jac.as_deref_mut() {
-                for (k, &g) in grad.iter().enumerate() {
-                    jac[k * m + row] = weight * g;
-                }
-            }
-        }
+    fn eval(&self, p: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let mut scratch = Vec::new();
+        let jac = jac.unwrap_or_else(|| {
+            scratch.resize(self.n_residuals() * self.n_params(), 0.0);
+            &mut scratch
+        });
+        simd::run(GridEvaluation {
+            problem: self,
+            p,
+            r,
+            jac,
+        });
     }
 }
 
@@ -297,48 +372,80 @@ impl PeakTerms {
         }
     }
 
-    /// Peak plus mirror at (x, y); adds the partials to `grad` (peak layout) if given.
-    fn pair(&self, x: f64, y: f64, mut grad: Option<&mut [f64]>) -> f64 {
-        self.term(x, y, grad.as_deref_mut()) + self.term(y, x, grad)
+    /// Peak plus mirror at (x, y) with its partials (peak layout).
+    #[inline(always)]
+    fn pair(&self, x: f64, y: f64) -> (f64, [f64; PEAK_PARAMS]) {
+        let (a, grad_a) = self.term(x, y);
+        let (b, grad_b) = self.term(y, x);
+        (a + b, std::array::from_fn(|k| grad_a[k] + grad_b[k]))
+    }
+
+    /// Adds the pair's value at every row to `values` and writes its weighted partials to
+    /// the ten columns of `columns`.
+    #[inline(always)]
+    fn add_to(&self, rows: &Rows, values: &mut [f64], columns: &mut [f64]) {
+        let m = rows.len();
+        for block in (0..m).step_by(LANES) {
+            let lanes = block..block + LANES;
+            let (x, y, weight) = (
+                &rows.x[lanes.clone()],
+                &rows.y[lanes.clone()],
+                &rows.weight[lanes.clone()],
+            );
+            let mut value: Lanes = [0.0; LANES];
+            let mut grad = [[0.0; LANES]; PEAK_PARAMS];
+            for l in 0..LANES {
+                let (pair, partials) = self.pair(x[l], y[l]);
+                value[l] = pair;
+                for k in 0..PEAK_PARAMS {
+                    grad[k][l] = weight[l] * partials[k];
+                }
+            }
+            for (v, add) in values[lanes.clone()].iter_mut().zip(value) {
+                *v += add;
+            }
+            for (k, g) in grad.iter().enumerate() {
+                columns[k * m + block..][..LANES].copy_from_slice(g);
+            }
+        }
     }
 
     /// A · DCB(x_rot/σ1) · DCB(y_rot/σ2) with x_rot = dx cos θ + dy sin θ,
-    /// y_rot = −dx sin θ + dy cos θ; adds the partials to `grad` if given.
-    fn term(&self, x: f64, y: f64, grad: Option<&mut [f64]>) -> f64 {
+    /// y_rot = −dx sin θ + dy cos θ, and its partials.
+    #[inline(always)]
+    fn term(&self, x: f64, y: f64) -> (f64, [f64; PEAK_PARAMS]) {
         let (dx, dy) = (x - self.m1, y - self.m2);
         let u = dx * self.cos + dy * self.sin;
         let v = -dx * self.sin + dy * self.cos;
         let (t1, t2) = (u * self.inv_sigma1, v * self.inv_sigma2);
         let f1 = log_dcb(t1, &self.tails);
         let f2 = log_dcb(t2, &self.tails);
-        let shape = (f1.value + f2.value).exp();
+        let shape = exp(f1.value + f2.value);
         let value = self.amplitude * shape;
-        if let Some(g) = grad {
-            // ∂/∂t1 and ∂/∂t2 of the term, chained into the geometric parameters.
-            let g1 = value * f1.d_t;
-            let g2 = value * f2.d_t;
-            g[0] += shape;
-            g[1] += -g1 * self.cos * self.inv_sigma1 + g2 * self.sin * self.inv_sigma2;
-            g[2] += -g1 * self.sin * self.inv_sigma1 - g2 * self.cos * self.inv_sigma2;
-            g[3] += -g1 * t1 * self.inv_sigma1;
-            g[4] += -g2 * t2 * self.inv_sigma2;
-            g[5] += g1 * v * self.inv_sigma1 - g2 * u * self.inv_sigma2;
-            g[6] += value * (f1.d_alpha_lo + f2.d_alpha_lo);
-            g[7] += value * (f1.d_n_lo + f2.d_n_lo);
-            g[8] += value * (f1.d_alpha_hi + f2.d_alpha_hi);
-            g[9] += value * (f1.d_n_hi + f2.d_n_hi);
-        }
-        value
+        // ∂/∂t1 and ∂/∂t2 of the term, chained into the geometric parameters.
+        let g1 = value * f1.d_t;
+        let g2 = value * f2.d_t;
+        let grad = [
+            shape,
+            -g1 * self.cos * self.inv_sigma1 + g2 * self.sin * self.inv_sigma2,
+            -g1 * self.sin * self.inv_sigma1 - g2 * self.cos * self.inv_sigma2,
+            -g1 * t1 * self.inv_sigma1,
+            -g2 * t2 * self.inv_sigma2,
+            g1 * v * self.inv_sigma1 - g2 * u * self.inv_sigma2,
+            value * (f1.d_alpha_lo + f2.d_alpha_lo),
+            value * (f1.d_n_lo + f2.d_n_lo),
+            value * (f1.d_alpha_hi + f2.d_alpha_hi),
+            value * (f1.d_n_hi + f2.d_n_hi),
+        ];
+        (value, grad)
     }
 }
 
-/// The background's parameters with the logarithms done once per call: ln x_c, ln y_c and
-/// the logs of the 16 cell centres (the only masses the model is evaluated at).
+/// The background's parameters with the logarithms of the reference point done once.
 struct BackgroundTerms {
     b: Background,
     ln_xc: f64,
     ln_yc: f64,
-    ln_centres: [f64; GRID_SIZE],
 }
 
 impl BackgroundTerms {
@@ -347,40 +454,90 @@ impl BackgroundTerms {
         Self {
             ln_xc: b.x_c.ln(),
             ln_yc: b.y_c.ln(),
-            ln_centres: std::array::from_fn(|i| cell_centre(i).ln()),
             b,
         }
     }
 
-    /// B(x, y) + B(y, x) at the centre of cell (i, j), written as
+    /// Adds B(x, y) + B(y, x) at every row to `values`, written as
     /// A [2 + s_x (S − 2x_c) + s_y (S − 2y_c) + l_x (L − 2 ln x_c) + l_y (L − 2 ln y_c)]
-    /// with S = x + y, L = ln x + ln y; writes the partials to `grad` if given.
-    fn value(&self, i: usize, j: usize, grad: Option<&mut [f64]>) -> f64 {
+    /// with S = x + y, L = ln x + ln y, and writes its weighted partials to the seven
+    /// columns of `columns`.
+    #[inline(always)]
+    fn add_to(&self, rows: &Rows, values: &mut [f64], columns: &mut [f64]) {
         let b = &self.b;
-        let s = cell_centre(i) + cell_centre(j);
-        let l = self.ln_centres[i] + self.ln_centres[j];
-        let bracket = 2.0
-            + b.s_x * (s - 2.0 * b.x_c)
-            + b.s_y * (s - 2.0 * b.y_c)
-            + b.l_x * (l - 2.0 * self.ln_xc)
-            + b.l_y * (l - 2.0 * self.ln_yc);
-        if let Some(g) = grad {
-            let a = b.amplitude;
-            g[0] = bracket;
-            g[1] = a * (-2.0 * b.s_x - 2.0 * b.l_x / b.x_c);
-            g[2] = a * (-2.0 * b.s_y - 2.0 * b.l_y / b.y_c);
-            g[3] = a * (s - 2.0 * b.x_c);
-            g[4] = a * (s - 2.0 * b.y_c);
-            g[5] = a * (l - 2.0 * self.ln_xc);
-            g[6] = a * (l - 2.0 * self.ln_yc);
+        let a = b.amplitude;
+        let m = rows.len();
+        let (d_amplitude, rest) = columns.split_at_mut(m);
+        let (d_xc, rest) = rest.split_at_mut(m);
+        let (d_yc, rest) = rest.split_at_mut(m);
+        let (d_sx, rest) = rest.split_at_mut(m);
+        let (d_sy, rest) = rest.split_at_mut(m);
+        let (d_lx, d_ly) = rest.split_at_mut(m);
+        let d_xc_value = a * (-2.0 * b.s_x - 2.0 * b.l_x / b.x_c);
+        let d_yc_value = a * (-2.0 * b.s_y - 2.0 * b.l_y / b.y_c);
+        for row in 0..m {
+            let (s, l, w) = (rows.sum[row], rows.log_sum[row], rows.weight[row]);
+            let bracket = 2.0
+                + b.s_x * (s - 2.0 * b.x_c)
+                + b.s_y * (s - 2.0 * b.y_c)
+                + b.l_x * (l - 2.0 * self.ln_xc)
+                + b.l_y * (l - 2.0 * self.ln_yc);
+            values[row] += a * bracket;
+            d_amplitude[row] = w * bracket;
+            d_xc[row] = w * d_xc_value;
+            d_yc[row] = w * d_yc_value;
+            d_sx[row] = w * a * (s - 2.0 * b.x_c);
+            d_sy[row] = w * a * (s - 2.0 * b.y_c);
+            d_lx[row] = w * a * (l - 2.0 * self.ln_xc);
+            d_ly[row] = w * a * (l - 2.0 * self.ln_yc);
         }
-        b.amplitude * bracket
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::Isa;
+
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let p = [
+            0.05, 97.0, 131.0, 12.0, 21.0, 0.3, 1.1, 3.0, 0.9, 5.0, 0.002, 110.0, 130.0, 0.004,
+            -0.003, 0.2, -0.1,
+        ];
+        // Every third cell of a ramp: the rows are padded, and both tails and the core occur.
+        let target: Vec<f64> = (0..256).map(|c| f64::from(c) * 1e-4).collect();
+        let cells: Vec<usize> = (0..256)
+            .filter(|c| c / 16 <= c % 16 && c % 3 == 0)
+            .collect();
+        let problem = GridProblem {
+            rows: Rows::upper(&target, &cells),
+            peak: true,
+            background: true,
+        };
+        let (m, n) = (problem.n_residuals(), problem.n_params());
+        assert_ne!(m, cells.len(), "the rows are padded");
+        let evaluate = |isa| {
+            let (mut r, mut jac) = (vec![0.0; m], vec![0.0; m * n]);
+            let kernel = GridEvaluation {
+                problem: &problem,
+                p: &p,
+                r: &mut r,
+                jac: &mut jac,
+            };
+            simd::run_on(isa, kernel);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (bits(&r), bits(&jac))
+        };
+        let baseline = evaluate(Isa::Baseline);
+        assert!(
+            baseline.0.iter().any(|&b| b != 0),
+            "the residuals are not all zero"
+        );
+        for isa in Isa::available() {
+            assert_eq!(evaluate(isa), baseline, "{isa:?}");
+        }
+    }
 
     #[test]
     fn jacobian_matches_finite_differences() {
@@ -411,13 +568,12 @@ mod tests {
         let target = vec![0.0; 256];
         let cells: Vec<usize> = (0..256).filter(|c| c / 16 <= c % 16).collect();
         let problem = GridProblem {
-            target: &target,
-            cells: &cells,
+            rows: Rows::upper(&target, &cells),
             peak: true,
             background: true,
         };
         let n = problem.n_params();
-        let rows = cells.len();
+        let rows = problem.n_residuals();
         let mut r = vec![0.0; rows];
         let mut jac = vec![0.0; rows * n];
         problem.eval(&p, &mut r, Some(&mut jac));
