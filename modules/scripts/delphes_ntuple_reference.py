@@ -9,7 +9,8 @@
 An implementation independent of the Rust one (`modules/src/io/delphes_source/ntupler.rs`),
 written from `shared/reference/NTUPLER.md` (sections 2-4 and 8): candidate selection, the
 4-vectors from (PT, Eta, Phi, Mass), dz relative to the first vertex, deta/dphi/dr to the
-candidates' sum, the sums, the truth Higgs pair and the b hadrons. For each column: every
+candidates' sum, the sums, the truth Higgs pair, the b hadrons, the stored heavy bosons and
+tops (genpart_*) and the process_index counted from them. For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -56,6 +57,60 @@ def from_higgs(gen, start):
             if m not in chain:
                 stack.append(chain + [m])
     return 0
+
+
+def daughters(gen, i):
+    n = len(gen["PID"])
+    d1, d2 = int(gen["D1"][i]), int(gen["D2"][i])
+    return [d for d in range(d1, max(d1, d2) + 1) if 0 <= d < n]
+
+
+def final_copy(gen, i, visited):
+    """Same-PID daughters followed to the last copy, each marked visited."""
+    visited.add(i)
+    while True:
+        same = [d for d in daughters(gen, i) if gen["PID"][d] == gen["PID"][i] and d not in visited]
+        if not same:
+            return i
+        i = same[0]
+        visited.add(i)
+
+
+def gen_parts(gen):
+    """NTUPLER.md section 8 (GP:45-183): tops with b, W and the W's decay; Z/W/H final copies
+    with their daughters; index order, visited particles skipped."""
+    visited, stored = set(), []
+    for i in range(len(gen["PID"])):
+        if i in visited:
+            continue
+        a = abs(int(gen["PID"][i]))
+        if a == 6:
+            top = final_copy(gen, i, visited)
+            stored.append(top)
+            ds = daughters(gen, top)
+            b = [d for d in ds if abs(gen["PID"][d]) == 5]
+            w = [d for d in ds if abs(gen["PID"][d]) in (24, 37)]
+            stored += b[:1]
+            if w:
+                stored.append(w[0])
+                stored += daughters(gen, final_copy(gen, w[0], visited))
+        elif a in (23, 24, 25, 35):
+            last = final_copy(gen, i, visited)
+            stored += [last] + daughters(gen, last)
+    return stored
+
+
+PROCESSES = {(0, 0, 0, 0): 0, (0, 1, 0, 0): 1, (0, 0, 1, 0): 2, (0, 0, 0, 1): 3,
+             (0, 0, 0, 2): 4, (1, 0, 0, 0): 5, (0, 2, 0, 0): 10, (0, 1, 1, 0): 11,
+             (0, 0, 2, 0): 12, (0, 1, 0, 1): 13, (0, 0, 1, 1): 14, (1, 1, 0, 0): 15,
+             (1, 0, 1, 0): 16, (0, 1, 0, 2): 20, (0, 0, 1, 2): 21, (1, 0, 0, 2): 22,
+             (2, 0, 0, 0): 100}
+
+
+def process_index(gen, stored):
+    pids = [abs(int(gen["PID"][i])) for i in stored]
+    key = (sum(p in (25, 35) for p in pids), pids.count(24), pids.count(23), pids.count(6))
+    return PROCESSES.get(key, -1)
 
 
 def event_columns(pf, vz, gen):
@@ -111,6 +166,11 @@ def event_columns(pf, vz, gen):
                         ("charge", "Charge"), ("pid", "PID")):
         out[f"gen_bhadron_{col}"] = np.array([gen[member][i] for i in bs])
     out["gen_bhadron_fromhh"] = np.array([from_higgs(gen, i) for i in bs])
+    stored = gen_parts(gen)
+    for col, member in (("pt", "PT"), ("eta", "Eta"), ("phi", "Phi"), ("energy", "E"),
+                        ("pid", "PID")):
+        out[f"genpart_{col}"] = np.array([gen[member][i] for i in stored])
+    out["process_index"] = process_index(gen, stored)
     return out
 
 

@@ -3,14 +3,16 @@
 //! Reads the `Delphes` tree's split collections (`ParticleFlowCandidate`, `Particle`, `Vertex`,
 //! `Event`, `Weight`) with [`RootSource`] and converts every batch, on the worker that decodes
 //! it, into the columns the paper's ntupler writes (`ntupler`): the PUPPI candidates as
-//! `part_*`, their sums, the truth Higgs bosons and b hadrons. Everything downstream (jet
-//! clustering, SophonAK4, the triggers, ParT, the fits) then runs on Delphes input as it does on
-//! the toy or on ntuples.
+//! `part_*`, their sums, the truth Higgs bosons and b hadrons, the heavy bosons and tops with
+//! their decays (`genpart_*`) and the process they make (`process_index`, `gen_parts`).
+//! Everything downstream (jet clustering, SophonAK4, the triggers, ParT, the fits) then runs on
+//! Delphes input as it does on the toy or on ntuples.
 //!
 //! Not computed (they need `TRefArray` members, which are not read): the ntupler's
 //! `part_label` / `part_fjlabel` (which Delphes jet holds each candidate) and its stored
 //! Delphes jets; the jets are re-clustered from the candidates instead.
 
+mod gen_parts;
 mod ntupler;
 
 use super::inputs::OnBadFile;
@@ -38,9 +40,12 @@ pub struct DelphesSourceParams {
     pub tree: String,
     /// The sample's name, in the `process` column (e.g. "hh4b", "qcd").
     pub process: String,
-    /// The sample's `process_index` as the paper's ntupler numbers processes (0 QCD, 4 tt̄,
-    /// 12 ZZ, 100 HH; `shared/reference/NTUPLER.md` §8).
-    pub process_index: i32,
+    /// The sample's `process_index` for every event (0 QCD, 4 tt̄, 12 ZZ, 100 HH, as the
+    /// paper's ntupler numbers processes: `shared/reference/NTUPLER.md` §8). Without it, each
+    /// event's is counted from its generator record as the ntupler counts it, which gives −1
+    /// for tt̄ (it counts the tops' Ws too, NTUPLER.md quirk 5).
+    #[serde(default)]
+    pub process_index: Option<i32>,
     /// A file that cannot be opened or decoded: "fail" (the default) or "skip".
     #[serde(default)]
     pub on_bad_file: OnBadFile,
@@ -50,7 +55,7 @@ pub struct DelphesSourceParams {
 pub struct DelphesSource {
     inner: RootSource,
     process: Arc<str>,
-    process_index: i32,
+    process_index: Option<i32>,
 }
 
 impl Configurable for DelphesSource {

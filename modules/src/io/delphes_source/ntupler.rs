@@ -11,11 +11,15 @@
 //! - `gen_bhadron_*`: b hadrons (hundreds or thousands digit 5) with no b-hadron daughter,
 //!   and `gen_bhadron_fromhh`: whether a chain of mothers reaches a Higgs boson through a b
 //!   quark directly below it;
+//! - `genpart_*` (pt, eta, phi, energy, pid): the tops, Ws, Zs and Higgs bosons with their
+//!   decay products, and `process_index` counted from them (`gen_parts`), unless the sample
+//!   sets its own;
 //! - `event` (Event.Number), `weight` (the first Weight.Weight), `gen_weight` (all of them),
-//!   and the sample's `process` and `process_index`.
+//!   and the sample's `process`.
 //!
 //! Computed in f64 from the float members, stored as f32, as the ntupler's TLorentzVectors do.
 
+use super::gen_parts::{process_index, stored_particles};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::{
@@ -118,6 +122,9 @@ const BHADRON_I32: [&str; 3] = [
     "gen_bhadron_pid",
 ];
 
+/// Per-stored-particle columns (`gen_parts`), then `genpart_pid`.
+const GENPART_F32: [&str; 4] = ["genpart_pt", "genpart_eta", "genpart_phi", "genpart_energy"];
+
 /// Candidates the ntupler keeps: |η| ≤ 5 (NTUPLER.md §2).
 const ABS_ETA_MAX: f32 = 5.0;
 /// |PID| of the Higgs bosons (SM and a second one) and the status of the hard process's.
@@ -144,6 +151,8 @@ pub(crate) fn schema() -> SchemaRef {
             fields.extend(PART_I32.iter().map(|n| list(n, DataType::Int32)));
             fields.extend(BHADRON_F32.iter().map(|n| list(n, DataType::Float32)));
             fields.extend(BHADRON_I32.iter().map(|n| list(n, DataType::Int32)));
+            fields.extend(GENPART_F32.iter().map(|n| list(n, DataType::Float32)));
+            fields.push(list("genpart_pid", DataType::Int32));
             fields.push(list("gen_weight", DataType::Float32));
             Arc::new(Schema::new(fields))
         })
@@ -277,6 +286,8 @@ struct Columns {
     part_i32: Vec<JaggedBuilder<Int32Type>>,
     bhadron_f32: Vec<JaggedBuilder<Float32Type>>,
     bhadron_i32: Vec<JaggedBuilder<Int32Type>>,
+    genpart_f32: Vec<JaggedBuilder<Float32Type>>,
+    genpart_pid: JaggedBuilder<Int32Type>,
 }
 
 impl Columns {
@@ -287,6 +298,8 @@ impl Columns {
             part_i32: builders(PART_I32.len(), rows),
             bhadron_f32: builders(BHADRON_F32.len(), rows),
             bhadron_i32: builders(BHADRON_I32.len(), rows),
+            genpart_f32: builders(GENPART_F32.len(), rows),
+            genpart_pid: JaggedBuilder::with_capacity(rows, 0),
         }
     }
 }
@@ -300,11 +313,12 @@ fn builders<P: hh4b_framework::arrow::datatypes::ArrowPrimitiveType>(
         .collect()
 }
 
-/// Converts one batch of the Delphes branches ([`BRANCHES`]).
+/// Converts one batch of the Delphes branches ([`BRANCHES`]); `sample_index` replaces the
+/// `process_index` counted from each event's record.
 pub(crate) fn convert(
     batch: RecordBatch,
     process: &str,
-    process_index: i32,
+    sample_index: Option<i32>,
 ) -> Result<RecordBatch, ModuleError> {
     let rows = batch.num_rows();
     let batch = EventBatch::from_record_batch(&batch);
@@ -312,6 +326,7 @@ pub(crate) fn convert(
     let mut out = Columns::new(rows);
     let mut events = Vec::with_capacity(rows);
     let mut weights = Vec::with_capacity(rows);
+    let mut indices = Vec::with_capacity(rows);
     let mut gen_weight = JaggedBuilder::<Float32Type>::with_capacity(rows, rows);
     for row in 0..rows {
         inputs.check_lengths(row)?;
@@ -327,11 +342,14 @@ pub(crate) fn convert(
             col.push(v as f32);
         }
         b_hadrons(&record, &mut out);
+        let stored = stored_particles(&record);
+        gen_parts(&record, &stored, &mut out);
+        indices.push(sample_index.unwrap_or_else(|| process_index(&record, &stored)));
     }
     let mut arrays: Vec<ArrayRef> = vec![
         Arc::new(Int64Array::from(events)),
         Arc::new(StringArray::from(vec![process; rows])),
-        Arc::new(Int32Array::from(vec![process_index; rows])),
+        Arc::new(Int32Array::from(indices)),
         Arc::new(Float32Array::from(weights)),
     ];
     arrays.extend(
@@ -343,6 +361,8 @@ pub(crate) fn convert(
     arrays.extend(out.part_i32.into_iter().map(JaggedBuilder::finish));
     arrays.extend(out.bhadron_f32.into_iter().map(JaggedBuilder::finish));
     arrays.extend(out.bhadron_i32.into_iter().map(JaggedBuilder::finish));
+    arrays.extend(out.genpart_f32.into_iter().map(JaggedBuilder::finish));
+    arrays.push(out.genpart_pid.finish());
     arrays.push(gen_weight.finish());
     Ok(RecordBatch::try_new(schema(), arrays)?)
 }
@@ -399,15 +419,16 @@ fn particles(inputs: &Inputs, row: usize, out: &mut Columns) -> [f64; 6] {
 }
 
 /// The generator record of one event, by index.
-struct GenRecord<'a> {
-    pid: &'a [i32],
-    status: &'a [i32],
-    m1: &'a [i32],
-    m2: &'a [i32],
-    d1: &'a [i32],
-    d2: &'a [i32],
-    charge: &'a [i32],
-    f32: [&'a [f32]; 8],
+pub(super) struct GenRecord<'a> {
+    pub(super) pid: &'a [i32],
+    pub(super) status: &'a [i32],
+    pub(super) m1: &'a [i32],
+    pub(super) m2: &'a [i32],
+    pub(super) d1: &'a [i32],
+    pub(super) d2: &'a [i32],
+    pub(super) charge: &'a [i32],
+    /// Px, Py, Pz, E, PT, Eta, Phi, Mass.
+    pub(super) f32: [&'a [f32]; 8],
 }
 
 impl<'a> GenRecord<'a> {
@@ -425,7 +446,7 @@ impl<'a> GenRecord<'a> {
         }
     }
 
-    fn len(&self) -> usize {
+    pub(super) fn len(&self) -> usize {
         self.pid.len()
     }
 
@@ -450,7 +471,7 @@ impl<'a> GenRecord<'a> {
     }
 
     /// The daughters `D1..=D2` (only `D1` when `D2` is before it).
-    fn daughters(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+    pub(super) fn daughters(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
         let (d1, d2) = (self.d1[i], self.d2[i].max(self.d1[i]));
         (d1..=d2).filter_map(|d| self.index(d))
     }
@@ -460,6 +481,21 @@ impl<'a> GenRecord<'a> {
 fn is_b_hadron(pid: i32) -> bool {
     let a = pid.unsigned_abs();
     (a / 100) % 10 == 5 || (a / 1000) % 10 == 5
+}
+
+/// The stored particles (`gen_parts`) into the `genpart_*` columns.
+fn gen_parts(record: &GenRecord, stored: &[usize], out: &mut Columns) {
+    for &i in stored {
+        // GENPART_F32's order (pt, eta, phi, energy) in the record's members
+        for (col, k) in out.genpart_f32.iter_mut().zip([4, 5, 6, 3]) {
+            col.push(record.value(k, i) as f32);
+        }
+        out.genpart_pid.push(record.pid[i]);
+    }
+    out.genpart_f32
+        .iter_mut()
+        .for_each(JaggedBuilder::end_event);
+    out.genpart_pid.end_event();
 }
 
 /// `gen_higgs1/2` (pt, eta, phi, mass) and `gen_dihiggs_mass`, `gen_dihiggs_HT`, in

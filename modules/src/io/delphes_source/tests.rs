@@ -18,10 +18,9 @@ fn delphes() -> PathBuf {
     path
 }
 
+/// The source on `files`, the process index counted from each event's record.
 fn source(files: &str) -> Result<DelphesSource, Vec<String>> {
-    configure::<DelphesSource>(&format!(
-        "files = [{files}]\nprocess = 'higgs2p'\nprocess_index = 100"
-    ))
+    configure::<DelphesSource>(&format!("files = [{files}]\nprocess = 'higgs2p'"))
 }
 
 /// Each event's values of a column as f64.
@@ -105,7 +104,14 @@ fn the_truth_bosons_and_the_sample_are_found() {
     assert!(value("gen_dihiggs_mass").iter().all(|m| m[0] > 1000.0));
     let from_hh: f64 = value("gen_bhadron_fromhh").iter().flatten().sum();
     assert!(from_hh >= 4.0, "b hadrons from the bosons: {from_hh}");
-    assert_eq!(value("process_index")[0][0], 100.0);
+    // Two Higgs bosons in every event's record: HH, counted as the ntupler counts.
+    assert!(value("process_index").iter().all(|i| i[0] == 100.0));
+    let genpart = value("genpart_pid");
+    assert!(
+        genpart
+            .iter()
+            .all(|pids| pids.iter().filter(|p| **p == 25.0).count() == 2)
+    );
     assert_eq!(
         batch
             .column_by_name("process")
@@ -117,6 +123,18 @@ fn the_truth_bosons_and_the_sample_are_found() {
     let numbers: Vec<f64> = value("event").into_iter().flatten().collect();
     assert_eq!(numbers.len(), 10);
     assert!(numbers.windows(2).all(|w| w[0] < w[1]), "{numbers:?}");
+}
+
+#[test]
+fn a_sample_can_set_its_own_process_index() {
+    let mut s = configure::<DelphesSource>(&format!(
+        "files = [{:?}]\nprocess = 'ttbar'\nprocess_index = 4",
+        delphes()
+    ))
+    .unwrap();
+    let batch = drain(&mut s, 4);
+    let value = events(batch.column_by_name("process_index").unwrap().as_ref());
+    assert_eq!(value, vec![vec![4.0]; 10]);
 }
 
 #[test]
