@@ -395,7 +395,7 @@ fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
     assert!(row("Particle.PID").contains("List<Int32>"));
     let refs = row("ParticleFlowCandidate.Particles");
     assert!(
-        refs.contains("TRefArray") && refs.contains("not read"),
+        refs.contains("TRefArray[]") && refs.contains("List<List<UInt32>>"),
         "{refs}"
     );
     assert!(row("JetPUPPIAK8.SoftDroppedP4[5]").contains("TLorentzVector[5]"));
@@ -412,7 +412,7 @@ fn an_unsupported_delphes_member_fails_validation_naming_branch_and_type() {
         format!(
             "[process]\nname = \"refs\"\n\n\
              [source]\ntype = \"RootSource\"\nfiles = [{file:?}]\ntree = \"Delphes\"\n\
-             columns = [\"Vertex.Z\", \"Vertex.Constituents\"]\n\n\
+             columns = [\"Vertex.Z\", \"JetPUPPIAK8.SoftDroppedP4[5]\"]\n\n\
              [modules.z]\ntype = \"ColumnSummary\"\ncolumns = [\"Vertex.Z\"]\n\n\
              [endpaths]\nsummary = [\"z\"]\n"
         ),
@@ -422,7 +422,8 @@ fn an_unsupported_delphes_member_fails_validation_naming_branch_and_type() {
     let t = text(&o);
     assert!(!o.status.success(), "{t}");
     assert!(
-        t.contains("branch 'Vertex.Constituents'") && t.contains("'TRefArray' is not supported"),
+        t.contains("branch 'JetPUPPIAK8.SoftDroppedP4[5]'")
+            && t.contains("'TLorentzVector[5]' is not supported"),
         "{t}"
     );
 }

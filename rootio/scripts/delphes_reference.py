@@ -8,7 +8,8 @@
 
 For every branch listed below: the number of values of each event, the sum of each event's
 values in float64 taken in order (so a reader that decodes one value differently gives a
-different sum), and the first values of event 0 as they are. The Rust test
+different sum), and the first values of event 0 as they are; for the TRefArray members, each
+event's objects, references and sum of unique ids, and the first object's ids. The Rust test
 (`rootio/src/tests.rs`) reads the file with `RootTree` and compares all three; the file itself
 is not committed (it is the project's shared input, `../shared/data/delphes/`).
 """
@@ -32,6 +33,10 @@ COLLECTIONS = {
     "Weight": ["Weight"],
 }
 FIRST = 8
+# TRefArray members: per event, the number of objects, the number of references, the sum of
+# the unique ids, and the ids of event 0's first object. Vertex.Constituents spans 4 baskets.
+REF_ARRAYS = ["ParticleFlowCandidate.Particles", "JetPUPPIAK8.Constituents",
+              "GenJetAK8.Particles", "Vertex.Constituents"]
 
 
 def describe(values):
@@ -59,6 +64,15 @@ def main(path, out):
             name = f"{collection}.{member}"
             values = tree[name].array(library="ak")
             expected["branches"][name] = describe([np.asarray(v) for v in values])
+    expected["ref_arrays"] = {}
+    for name in REF_ARRAYS:
+        refs = tree[name].array(library="ak")["refs"]
+        expected["ref_arrays"][name] = {
+            "objects": [len(e) for e in refs],
+            "references": [sum(len(o) for o in e) for e in refs],
+            "id_sums": [int(sum(int(i) for o in e for i in o)) for e in refs],
+            "first": [int(i) for i in refs[0][0]] if len(refs[0]) else [],
+        }
     with open(out, "w") as f:
         json.dump(expected, f, indent=1)
         f.write("\n")

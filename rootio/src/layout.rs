@@ -7,10 +7,11 @@
 //! | `float[]` (a leaf counted by another branch, `x[n]`) | entry offsets in the basket | `List<T>` |
 //! | `vector<float>`, `std::vector<int>` | entry offsets; a 10-byte header per entry | `List<T>` |
 //! | a number member of a split `TClonesArray` or STL collection (`Coll.PT`) | entry offsets | `List<T>` |
+//! | a `TRefArray` member of one (`Jet.Constituents`), shown as `TRefArray[]` | entry offsets; one array per object | `List<List<UInt32>>`: each object's unique ids |
 //!
 //! [`describe`] finds a branch's type and layout from its metadata; anything else (objects,
-//! `TRefArray`, `TLorentzVector`, arrays inside a collection's objects, leaf lists) gets the
-//! reason it is not read, naming its type.
+//! `TLorentzVector`, arrays inside a collection's objects, leaf lists) gets the reason it is
+//! not read, naming its type.
 
 use crate::meta::{BranchMeta, MemberTypes};
 use arrow::datatypes::{DataType, Field};
@@ -56,6 +57,9 @@ pub enum Shape {
     /// `std::vector<T>`: entry offsets, and each entry starts with a 10-byte header (byte
     /// count, class version, number of values).
     Vector,
+    /// A `TRefArray` member of a split collection: entry offsets, and each entry holds one
+    /// serialized `TRefArray` per object (`ref_array`); the values are the unique ids.
+    RefArrays,
 }
 
 /// A branch's element type and layout.
@@ -217,15 +221,14 @@ impl Layout {
         })
     }
 
-    /// The Arrow type of the column: the element type, or a list of it.
+    /// The Arrow type of the column: the element type, a list of it, or (a `TRefArray` per
+    /// object) a list of lists of it.
     pub fn data_type(&self) -> DataType {
+        let list = |t: DataType| DataType::List(Arc::new(Field::new("item", t, false)));
         match self.shape {
             Shape::Scalar => self.element.data_type(),
-            _ => DataType::List(Arc::new(Field::new(
-                "item",
-                self.element.data_type(),
-                false,
-            ))),
+            Shape::RefArrays => list(list(self.element.data_type())),
+            _ => list(self.element.data_type()),
         }
     }
 }
@@ -241,6 +244,9 @@ const ARRAY_OFFSET: i32 = 20;
 /// The streamer type of `TObject::fBits` (`kBits`): a `UInt_t`, followed by a 2-byte process id
 /// in objects that a `TRef` points to, so its values are not of one size.
 const BITS: i32 = 15;
+/// The streamer type of an object member streamed by its class (`kObject`), such as a
+/// `TRefArray`.
+const OBJECT: i32 = 61;
 
 /// A branch's C++ type (as `hh4b inspect` shows it) and how to read it, or why it cannot be.
 pub(crate) fn describe(b: &BranchMeta, members: &MemberTypes) -> (String, Result<Layout, String>) {
@@ -354,6 +360,13 @@ fn describe_member(
         return (format!("{}[]", element.cpp_name()), Ok(layout));
     }
     let t = member_type(b, class, code, members);
+    if code == OBJECT && t == "TRefArray" {
+        let layout = Layout {
+            element: Element::U32,
+            shape: Shape::RefArrays,
+        };
+        return ("TRefArray[]".to_string(), Ok(layout));
+    }
     if code == BITS {
         let why =
             "TObject's bits: referenced objects add a process id to theirs, so they are not read"

@@ -11,7 +11,9 @@
 //! Branches of numbers become scalar columns; arrays counted by another branch (`float[n]`,
 //! what uproot writes), fixed-size arrays and `std::vector` of numbers (what C++ ntuplers
 //! write) become `List` columns, and so do the number members of a split `TClonesArray` or
-//! STL collection (Delphes' `ParticleFlowCandidate.PT`, counted by `ParticleFlowCandidate_size`).
+//! STL collection (Delphes' `ParticleFlowCandidate.PT`, counted by `ParticleFlowCandidate_size`);
+//! a `TRefArray` member (`Jet.Constituents`) becomes a list per object of the unique ids it
+//! refers to.
 //! Baskets compressed with zlib, LZMA, LZ4 or ZSTD are read; every error names the file and,
 //! where there is one, the branch.
 //!
@@ -28,6 +30,7 @@ pub mod layout;
 mod meta;
 mod read;
 mod records;
+mod ref_array;
 mod streamed;
 pub mod tree;
 

@@ -7,6 +7,7 @@
 use crate::basket::{self, Basket};
 use crate::error::{Result, RootError};
 use crate::layout::{Element, Layout, Shape};
+use crate::ref_array::read_ref_arrays;
 use crate::tree::{BranchInfo, RootTree};
 use arrow::array::{
     ArrayRef, BooleanArray, ListArray, PrimitiveArray, RecordBatch, RecordBatchOptions,
@@ -27,8 +28,11 @@ const BYTE_COUNT_FLAG: u32 = 0x4000_0000;
 /// One branch's values for an entry range, still big-endian, and list offsets.
 struct Gathered {
     raw: Vec<u8>,
-    /// Offsets in values (entries + 1), for list columns.
+    /// Offsets in values (entries + 1), for list columns; in objects for a `TRefArray`
+    /// member.
     offsets: Option<Vec<i32>>,
+    /// Offsets in values (objects + 1) of a `TRefArray` member's arrays.
+    inner: Option<Vec<i32>>,
 }
 
 impl RootTree {
@@ -62,6 +66,7 @@ impl RootTree {
         let mut g = Gathered {
             raw: Vec::new(),
             offsets: list.then(|| vec![0]),
+            inner: (layout.shape == Shape::RefArrays).then(|| vec![0]),
         };
         let first = b
             .baskets
@@ -76,17 +81,15 @@ impl RootTree {
             gather(&basket, layout, k.entries as usize, lo..hi, &mut g)
                 .map_err(|m| fail(format!("basket at byte {}: {m}", k.record.seek)))?;
         }
-        let values = values(layout.element, &g.raw);
-        match g.offsets {
-            None => Ok(values),
-            Some(offsets) => {
-                let item = Arc::new(Field::new("item", layout.element.data_type(), false));
-                let offsets = OffsetBuffer::new(ScalarBuffer::from(offsets));
-                ListArray::try_new(item, offsets, values, None)
-                    .map(|l| Arc::new(l) as ArrayRef)
-                    .map_err(|e| fail(e.to_string()))
-            }
+        let mut values = values(layout.element, &g.raw);
+        for offsets in [g.inner, g.offsets].into_iter().flatten() {
+            let item = Arc::new(Field::new("item", values.data_type().clone(), false));
+            let offsets = OffsetBuffer::new(ScalarBuffer::from(offsets));
+            values = ListArray::try_new(item, offsets, values, None)
+                .map(|l| Arc::new(l) as ArrayRef)
+                .map_err(|e| fail(e.to_string()))?;
         }
+        Ok(values)
     }
 }
 
@@ -102,7 +105,7 @@ fn gather(
     let (per_entry, header) = match layout.shape {
         Shape::Scalar => (Some(size), 0),
         Shape::Fixed(n) => (Some(size * n), 0),
-        Shape::Counted => (None, 0),
+        Shape::Counted | Shape::RefArrays => (None, 0),
         Shape::Vector => (None, VECTOR_HEADER),
     };
     if let Some(per) = per_entry {
@@ -131,6 +134,16 @@ fn gather(
         .ok_or("internal: a list column without offsets")?;
     for i in range {
         let entry = &basket.data[starts[i]..starts[i + 1]];
+        if let Some(inner) = g.inner.as_mut() {
+            let raw = &mut g.raw;
+            let arrays = read_ref_arrays(entry, |ids| {
+                raw.extend_from_slice(ids);
+                push_count(inner, ids.len() / 4)
+            })
+            .map_err(|m| format!("entry {i}: {m}"))?;
+            push_count(offsets, arrays)?;
+            continue;
+        }
         let body = entry
             .get(header..)
             .ok_or_else(|| format!("entry {i} has {} bytes, less than its header", entry.len()))?;

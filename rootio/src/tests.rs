@@ -1,7 +1,7 @@
 //! Tests on the committed fixtures (`tests/data`, written by `scripts/make_fixtures.py`).
 
 use crate::{RootError, RootTree};
-use arrow::array::{Array, AsArray, RecordBatch};
+use arrow::array::{Array, AsArray, ListArray, RecordBatch};
 use arrow::compute::concat_batches;
 use std::path::{Path, PathBuf};
 
@@ -289,9 +289,10 @@ fn delphes_members_have_types_and_unsupported_ones_say_why() {
         let b = branch(name);
         (b.type_name.clone(), b.layout.clone().unwrap_err())
     };
-    let (t, why) = unsupported("ParticleFlowCandidate.Particles");
-    assert_eq!(t, "TRefArray");
-    assert!(why.contains("'TRefArray' is not supported"), "{why}");
+    assert_eq!(
+        branch("ParticleFlowCandidate.Particles").type_name,
+        "TRefArray[]"
+    );
     let (t, why) = unsupported("JetPUPPIAK8.SoftDroppedP4[5]");
     assert_eq!(t, "TLorentzVector[5]");
     assert!(why.contains("not supported"), "{why}");
@@ -301,13 +302,86 @@ fn delphes_members_have_types_and_unsupported_ones_say_why() {
     assert_eq!(t, "float[5]");
     assert!(why.contains("2-D array"), "{why}");
     let e = message(
-        tree.schema(&[tree.branch_index("Vertex.Constituents").unwrap()])
+        tree.schema(&[tree.branch_index("JetPUPPIAK8.SoftDroppedP4[5]").unwrap()])
             .unwrap_err(),
     );
     assert!(
-        e.contains("branch 'Vertex.Constituents'") && e.contains("TRefArray"),
+        e.contains("branch 'JetPUPPIAK8.SoftDroppedP4[5]'") && e.contains("TLorentzVector"),
         "{e}"
     );
+}
+
+#[test]
+fn delphes_ref_arrays_equal_uproots_and_point_at_the_referenced_objects() {
+    let text = std::fs::read_to_string(data("delphes_reference.json")).unwrap();
+    let expected: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let tree = RootTree::open(delphes(), "Delphes").unwrap();
+    let numbers = |v: &serde_json::Value| -> Vec<u64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect()
+    };
+    let all = |name: &str| {
+        let column = [tree.branch_index(name).unwrap()];
+        tree.read(&column, 0, tree.entries() as usize).unwrap()
+    };
+    // One event's arrays, and all their ids (a slice's `values()` is the whole child array).
+    let ids_of = |arrays: &ListArray| -> Vec<u64> {
+        let offsets = arrays.value_offsets();
+        let (lo, hi) = (offsets[0] as usize, offsets[arrays.len()] as usize);
+        let ids = arrays
+            .values()
+            .as_primitive::<arrow::datatypes::UInt32Type>();
+        ids.values()[lo..hi].iter().map(|&i| u64::from(i)).collect()
+    };
+    for (name, want) in expected["ref_arrays"].as_object().unwrap() {
+        let batch = all(name);
+        let events = batch.column(0).as_list::<i32>();
+        let (mut objects, mut references, mut sums) = (vec![], vec![], vec![]);
+        for e in 0..events.len() {
+            let arrays = events.value(e);
+            let ids = ids_of(arrays.as_list::<i32>());
+            objects.push(arrays.len() as u64);
+            references.push(ids.len() as u64);
+            sums.push(ids.iter().sum::<u64>());
+        }
+        assert_eq!(
+            objects,
+            numbers(&want["objects"]),
+            "{name}: objects per event"
+        );
+        assert_eq!(
+            references,
+            numbers(&want["references"]),
+            "{name}: references"
+        );
+        assert_eq!(sums, numbers(&want["id_sums"]), "{name}: sums of the ids");
+        let first = events.value(0);
+        let first = ids_of(&first.as_list::<i32>().slice(0, 1));
+        assert_eq!(
+            first,
+            numbers(&want["first"]),
+            "{name}: event 0's first object"
+        );
+    }
+    // The ids are the referenced objects' unique ids: every jet constituent is a candidate.
+    let candidates = all("ParticleFlowCandidate.fUniqueID");
+    let constituents = all("JetPUPPIAK8.Constituents");
+    for e in 0..tree.entries() as usize {
+        let known = candidates.column(0).as_list::<i32>().value(e);
+        let known = known
+            .as_primitive::<arrow::datatypes::UInt32Type>()
+            .values();
+        let jets = constituents.column(0).as_list::<i32>().value(e);
+        let referenced = ids_of(jets.as_list::<i32>());
+        assert!(!referenced.is_empty(), "event {e}");
+        assert!(
+            referenced.iter().all(|&id| known.contains(&(id as u32))),
+            "event {e}"
+        );
+    }
 }
 
 /// The metadata reader on damaged `TTree` payloads (bytes changed, or cut): an error or a
