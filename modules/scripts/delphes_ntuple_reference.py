@@ -10,7 +10,8 @@ An implementation independent of the Rust one (`modules/src/io/delphes_source/nt
 written from `shared/reference/NTUPLER.md` (sections 2-4 and 8): candidate selection, the
 4-vectors from (PT, Eta, Phi, Mass), dz relative to the first vertex, deta/dphi/dr to the
 candidates' sum, the sums, the truth Higgs pair, the b hadrons, the stored heavy bosons and
-tops (genpart_*) and the process_index counted from them. For each column: every
+tops (genpart_*) and the process_index counted from them, and part_fjlabel (the stored AK8 jet
+whose Constituents refer to each candidate, matched by unique id; the last one wins). For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -113,7 +114,16 @@ def process_index(gen, stored):
     return PROCESSES.get(key, -1)
 
 
-def event_columns(pf, vz, gen):
+def jet_labels(candidate_ids, jets):
+    """The index of the last jet whose references hold each candidate's unique id, else -1."""
+    owner = {}
+    for j, refs in enumerate(jets):
+        for uid in refs:
+            owner[int(uid)] = j
+    return np.array([owner.get(int(u), -1) for u in candidate_ids])
+
+
+def event_columns(pf, vz, gen, fat_jets):
     pt, eta, phi, mass = (pf[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     keep = (np.abs(pf["Eta"]) <= 5) & (pf["PT"] > 0)
     pt, eta, phi, mass = pt[keep], eta[keep], phi[keep], mass[keep]
@@ -136,6 +146,7 @@ def event_columns(pf, vz, gen):
         "part_dzerr": pf["ErrorDZ"][keep], "part_deta": deta, "part_dphi": dphi,
         "part_dr": np.hypot(deta, dphi), "part_charge": pf["Charge"][keep],
         "part_pid": pf["PID"][keep],
+        "part_fjlabel": jet_labels(pf["fUniqueID"][keep], fat_jets),
         "pfcand_sum_mass": np.sign(s_m2) * np.sqrt(abs(s_m2)), "pfcand_sum_HT": pt.sum(),
         "pfcand_sum_pt": s_pt, "pfcand_sum_eta": s_eta, "pfcand_sum_phi": s_phi,
         "pfcand_sum_energy": s[3],
@@ -176,16 +187,18 @@ def event_columns(pf, vz, gen):
 
 def main(path, out_path):
     tree = uproot.open(path)["Delphes"]
-    pf_members = ["PT", "Eta", "Phi", "Mass", "Charge", "PID", "D0", "DZ", "ErrorD0", "ErrorDZ"]
+    pf_members = ["PT", "Eta", "Phi", "Mass", "Charge", "PID", "D0", "DZ", "ErrorD0", "ErrorDZ",
+                  "fUniqueID"]
     gen_members = ["PID", "Status", "M1", "M2", "D1", "D2", "Px", "Py", "Pz", "E", "PT", "Eta",
                    "Phi", "Mass", "Charge"]
     pf = {m: tree[f"ParticleFlowCandidate.{m}"].array(library="np") for m in pf_members}
     gen = {m: tree[f"Particle.{m}"].array(library="np") for m in gen_members}
     vz = tree["Vertex.Z"].array(library="np")
+    fat_jets = tree["JetPUPPIAK8.Constituents"].array(library="np")
     events = []
     for i in range(tree.num_entries):
         events.append(event_columns({m: pf[m][i] for m in pf}, vz[i],
-                                    {m: gen[m][i] for m in gen}))
+                                    {m: gen[m][i] for m in gen}, fat_jets[i]))
     columns = {}
     for name in events[0]:
         values = [np.atleast_1d(np.asarray(e[name], dtype=np.float64)) for e in events]

@@ -8,11 +8,13 @@
 //! Everything downstream (jet clustering, SophonAK4, the triggers, ParT, the fits) then runs on
 //! Delphes input as it does on the toy or on ntuples.
 //!
-//! Not computed (they need `TRefArray` members, which are not read): the ntupler's
-//! `part_label` / `part_fjlabel` (which Delphes jet holds each candidate) and its stored
-//! Delphes jets; the jets are re-clustered from the candidates instead.
+//! Where the source names the Delphes jet collections (`jets`, `fat_jets`), each candidate
+//! also gets the index of the stored jet that holds it (`part_label`, `part_fjlabel`), from the
+//! jets' `Constituents` references (`jet_labels`). The stored jets themselves are not read:
+//! the chain re-clusters its jets from the candidates.
 
 mod gen_parts;
+mod jet_labels;
 mod ntupler;
 
 use super::inputs::OnBadFile;
@@ -20,6 +22,7 @@ use super::root_source::{RootSource, RootSourceParams};
 use hh4b_framework::arrow::datatypes::SchemaRef;
 use hh4b_framework::report::SkippedFile;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
+use ntupler::Conversion;
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -46,6 +49,15 @@ pub struct DelphesSourceParams {
     /// for tt̄ (it counts the tops' Ws too, NTUPLER.md quirk 5).
     #[serde(default)]
     pub process_index: Option<i32>,
+    /// The Delphes jet collection whose constituents give `part_label`: the index of the jet
+    /// that holds each candidate, −1 for none (the ntupler's `jetBranch`, "JetPUPPI"). Without
+    /// it there is no `part_label` column.
+    #[serde(default)]
+    pub jets: Option<String>,
+    /// Likewise the fat-jet collection of `part_fjlabel` (the ntupler's `fatJetBranch`,
+    /// "JetPUPPIAK8").
+    #[serde(default)]
+    pub fat_jets: Option<String>,
     /// A file that cannot be opened or decoded: "fail" (the default) or "skip".
     #[serde(default)]
     pub on_bad_file: OnBadFile,
@@ -54,8 +66,7 @@ pub struct DelphesSourceParams {
 /// Reads Delphes files as the paper's ntuple columns.
 pub struct DelphesSource {
     inner: RootSource,
-    process: Arc<str>,
-    process_index: Option<i32>,
+    conversion: Arc<Conversion>,
 }
 
 impl Configurable for DelphesSource {
@@ -65,23 +76,23 @@ impl Configurable for DelphesSource {
     type Params = DelphesSourceParams;
 
     fn build(p: DelphesSourceParams, ctx: &BuildContext) -> Result<Self, ModuleError> {
+        let conversion = Conversion::new(&p.process, p.process_index, p.jets, p.fat_jets);
         let root = RootSourceParams {
             files: p.files,
             tree: p.tree,
-            columns: Some(ntupler::BRANCHES.iter().map(|b| b.to_string()).collect()),
+            columns: Some(conversion.branches()),
             on_bad_file: p.on_bad_file,
         };
         Ok(DelphesSource {
             inner: RootSource::build(root, ctx)?,
-            process: p.process.into(),
-            process_index: p.process_index,
+            conversion: Arc::new(conversion),
         })
     }
 }
 
 impl Source for DelphesSource {
     fn schema(&self) -> SchemaRef {
-        ntupler::schema()
+        self.conversion.schema()
     }
 
     fn total_events(&self) -> Option<u64> {
@@ -108,10 +119,8 @@ impl Source for DelphesSource {
         let Some(pending) = self.inner.next_batch(max_rows)? else {
             return Ok(None);
         };
-        let (process, index) = (self.process.clone(), self.process_index);
-        Ok(Some(pending.map(move |batch| {
-            ntupler::convert(batch, &process, index)
-        })))
+        let conversion = self.conversion.clone();
+        Ok(Some(pending.map(move |batch| conversion.convert(batch))))
     }
 }
 

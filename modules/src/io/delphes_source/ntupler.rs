@@ -15,26 +15,29 @@
 //!   decay products, and `process_index` counted from them (`gen_parts`), unless the sample
 //!   sets its own;
 //! - `event` (Event.Number), `weight` (the first Weight.Weight), `gen_weight` (all of them),
-//!   and the sample's `process`.
+//!   and the sample's `process`;
+//! - `part_label`, `part_fjlabel` where the source names their jet collections: the index of
+//!   the stored jet that holds each candidate (`jet_labels`).
 //!
 //! Computed in f64 from the float members, stored as f32, as the ntupler's TLorentzVectors do.
 
 use super::gen_parts::{process_index, stored_particles};
+use super::jet_labels::{CANDIDATE_IDS, Constituents, JetLabel};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::{
     ArrayRef, Float32Array, Int32Array, Int64Array, RecordBatch, StringArray,
 };
 use hh4b_framework::arrow::datatypes::{
-    DataType, Field, Float32Type, Int32Type, Int64Type, Schema, SchemaRef,
+    DataType, Field, Float32Type, Int32Type, Int64Type, Schema, SchemaRef, UInt32Type,
 };
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
-/// The Delphes branches read, and the names they get inside the conversion.
-pub(crate) const BRANCHES: [&str; 28] = [
+/// The Delphes branches every conversion reads (with their names inside it).
+const BRANCHES: [&str; 28] = [
     "Event.Number",
     "Weight.Weight",
     "ParticleFlowCandidate.PT",
@@ -133,30 +136,73 @@ const HARD_STATUS: i32 = 22;
 /// The ntupler's cap on the mother search of one b hadron (NTUPLER.md §8).
 const MAX_POPS: usize = 1000;
 
-/// The columns every batch has.
-pub(crate) fn schema() -> SchemaRef {
-    static SCHEMA: OnceLock<SchemaRef> = OnceLock::new();
-    SCHEMA
-        .get_or_init(|| {
-            let scalar = |n: &str, t: DataType| Field::new(n, t, false);
-            let list = |n: &str, t: DataType| Field::new(n, list_of(t), false);
-            let mut fields = vec![
-                scalar("event", DataType::Int64),
-                scalar("process", DataType::Utf8),
-                scalar("process_index", DataType::Int32),
-                scalar("weight", DataType::Float32),
-            ];
-            fields.extend(EVENT_F32.iter().map(|n| scalar(n, DataType::Float32)));
-            fields.extend(PART_F32.iter().map(|n| list(n, DataType::Float32)));
-            fields.extend(PART_I32.iter().map(|n| list(n, DataType::Int32)));
-            fields.extend(BHADRON_F32.iter().map(|n| list(n, DataType::Float32)));
-            fields.extend(BHADRON_I32.iter().map(|n| list(n, DataType::Int32)));
-            fields.extend(GENPART_F32.iter().map(|n| list(n, DataType::Float32)));
-            fields.push(list("genpart_pid", DataType::Int32));
-            fields.push(list("gen_weight", DataType::Float32));
-            Arc::new(Schema::new(fields))
-        })
-        .clone()
+/// How one source's batches are converted: the sample, and the jet collections that label
+/// the candidates.
+pub(crate) struct Conversion {
+    process: Arc<str>,
+    /// Replaces the `process_index` counted from each event's record.
+    sample_index: Option<i32>,
+    labels: Vec<JetLabel>,
+    schema: SchemaRef,
+}
+
+impl Conversion {
+    /// `jets` and `fat_jets` name the collections of `part_label` and `part_fjlabel` (no
+    /// column where `None`).
+    pub(crate) fn new(
+        process: &str,
+        sample_index: Option<i32>,
+        jets: Option<String>,
+        fat_jets: Option<String>,
+    ) -> Self {
+        let labels: Vec<JetLabel> = [("part_label", jets), ("part_fjlabel", fat_jets)]
+            .into_iter()
+            .filter_map(|(column, c)| c.map(|collection| JetLabel { column, collection }))
+            .collect();
+        let schema = schema(&labels);
+        Conversion {
+            process: process.into(),
+            sample_index,
+            labels,
+            schema,
+        }
+    }
+
+    /// The Delphes branches read.
+    pub(crate) fn branches(&self) -> Vec<String> {
+        let mut branches: Vec<String> = BRANCHES.iter().map(|b| b.to_string()).collect();
+        if !self.labels.is_empty() {
+            branches.push(CANDIDATE_IDS.into());
+            branches.extend(self.labels.iter().map(JetLabel::branch));
+        }
+        branches
+    }
+
+    /// The columns every converted batch has.
+    pub(crate) fn schema(&self) -> SchemaRef {
+        self.schema.clone()
+    }
+}
+
+fn schema(labels: &[JetLabel]) -> SchemaRef {
+    let scalar = |n: &str, t: DataType| Field::new(n, t, false);
+    let list = |n: &str, t: DataType| Field::new(n, list_of(t), false);
+    let mut fields = vec![
+        scalar("event", DataType::Int64),
+        scalar("process", DataType::Utf8),
+        scalar("process_index", DataType::Int32),
+        scalar("weight", DataType::Float32),
+    ];
+    fields.extend(EVENT_F32.iter().map(|n| scalar(n, DataType::Float32)));
+    fields.extend(PART_F32.iter().map(|n| list(n, DataType::Float32)));
+    fields.extend(PART_I32.iter().map(|n| list(n, DataType::Int32)));
+    fields.extend(labels.iter().map(|l| list(l.column, DataType::Int32)));
+    fields.extend(BHADRON_F32.iter().map(|n| list(n, DataType::Float32)));
+    fields.extend(BHADRON_I32.iter().map(|n| list(n, DataType::Int32)));
+    fields.extend(GENPART_F32.iter().map(|n| list(n, DataType::Float32)));
+    fields.push(list("genpart_pid", DataType::Int32));
+    fields.push(list("gen_weight", DataType::Float32));
+    Arc::new(Schema::new(fields))
 }
 
 /// The Delphes collections of one batch, viewed without copying.
@@ -188,6 +234,14 @@ impl<'a> Inputs<'a> {
             gen_i32: try_map(gen_i32, |m| i(&record(m)))?,
             gen_f32: try_map(gen_f32, |m| f(&record(m)))?,
         })
+    }
+
+    /// The candidates the ntupler keeps in event `row` (NTUPLER.md §2), by index.
+    fn selected(&self, row: usize) -> Vec<usize> {
+        let (pt, eta) = (self.pf_f32[0].event(row), self.pf_f32[1].event(row));
+        (0..pt.len())
+            .filter(|&i| eta[i].abs() <= ABS_ETA_MAX && pt[i] > 0.0)
+            .collect()
     }
 
     /// Checks that every member of a collection has the same length in event `row`.
@@ -313,69 +367,106 @@ fn builders<P: hh4b_framework::arrow::datatypes::ArrowPrimitiveType>(
         .collect()
 }
 
-/// Converts one batch of the Delphes branches ([`BRANCHES`]); `sample_index` replaces the
-/// `process_index` counted from each event's record.
-pub(crate) fn convert(
-    batch: RecordBatch,
-    process: &str,
-    sample_index: Option<i32>,
-) -> Result<RecordBatch, ModuleError> {
-    let rows = batch.num_rows();
-    let batch = EventBatch::from_record_batch(&batch);
-    let inputs = Inputs::new(&batch)?;
-    let mut out = Columns::new(rows);
-    let mut events = Vec::with_capacity(rows);
-    let mut weights = Vec::with_capacity(rows);
-    let mut indices = Vec::with_capacity(rows);
-    let mut gen_weight = JaggedBuilder::<Float32Type>::with_capacity(rows, rows);
-    for row in 0..rows {
-        inputs.check_lengths(row)?;
-        let number = inputs.number.event(row);
-        events.push(number.first().copied().unwrap_or(row as i64));
-        let w = inputs.weight.event(row);
-        weights.push(w.first().copied().unwrap_or(1.0));
-        gen_weight.push_event(w);
-        let sums = particles(&inputs, row, &mut out);
-        let record = GenRecord::of(&inputs, row);
-        let higgs = higgs_pair(&record);
-        for (col, v) in out.event_f32.iter_mut().zip(sums.into_iter().chain(higgs)) {
-            col.push(v as f32);
+impl Conversion {
+    /// Converts one batch of the Delphes branches ([`Conversion::branches`]).
+    pub(crate) fn convert(&self, batch: RecordBatch) -> Result<RecordBatch, ModuleError> {
+        let rows = batch.num_rows();
+        let batch = EventBatch::from_record_batch(&batch);
+        let inputs = Inputs::new(&batch)?;
+        let jets = self
+            .labels
+            .iter()
+            .map(|l| Constituents::of(&batch, l))
+            .collect::<Result<Vec<_>, _>>()?;
+        let ids = match jets.is_empty() {
+            true => None,
+            false => Some(batch.jagged::<UInt32Type>(CANDIDATE_IDS)?),
+        };
+        let mut out = Columns::new(rows);
+        let mut labels = builders::<Int32Type>(jets.len(), rows);
+        let mut events = Vec::with_capacity(rows);
+        let mut weights = Vec::with_capacity(rows);
+        let mut indices = Vec::with_capacity(rows);
+        let mut gen_weight = JaggedBuilder::<Float32Type>::with_capacity(rows, rows);
+        for row in 0..rows {
+            inputs.check_lengths(row)?;
+            let number = inputs.number.event(row);
+            events.push(number.first().copied().unwrap_or(row as i64));
+            let w = inputs.weight.event(row);
+            weights.push(w.first().copied().unwrap_or(1.0));
+            gen_weight.push_event(w);
+            let keep = inputs.selected(row);
+            let sums = particles(&inputs, row, &keep, &mut out);
+            if let Some(ids) = &ids {
+                label_candidates(ids, &jets, row, &keep, &mut labels)?;
+            }
+            let record = GenRecord::of(&inputs, row);
+            let higgs = higgs_pair(&record);
+            for (col, v) in out.event_f32.iter_mut().zip(sums.into_iter().chain(higgs)) {
+                col.push(v as f32);
+            }
+            b_hadrons(&record, &mut out);
+            let stored = stored_particles(&record);
+            gen_parts(&record, &stored, &mut out);
+            indices.push(
+                self.sample_index
+                    .unwrap_or_else(|| process_index(&record, &stored)),
+            );
         }
-        b_hadrons(&record, &mut out);
-        let stored = stored_particles(&record);
-        gen_parts(&record, &stored, &mut out);
-        indices.push(sample_index.unwrap_or_else(|| process_index(&record, &stored)));
+        let mut arrays: Vec<ArrayRef> = vec![
+            Arc::new(Int64Array::from(events)),
+            Arc::new(StringArray::from(vec![&*self.process; rows])),
+            Arc::new(Int32Array::from(indices)),
+            Arc::new(Float32Array::from(weights)),
+        ];
+        arrays.extend(
+            out.event_f32
+                .into_iter()
+                .map(|v| Arc::new(Float32Array::from(v)) as ArrayRef),
+        );
+        arrays.extend(out.part_f32.into_iter().map(JaggedBuilder::finish));
+        arrays.extend(out.part_i32.into_iter().map(JaggedBuilder::finish));
+        arrays.extend(labels.into_iter().map(JaggedBuilder::finish));
+        arrays.extend(out.bhadron_f32.into_iter().map(JaggedBuilder::finish));
+        arrays.extend(out.bhadron_i32.into_iter().map(JaggedBuilder::finish));
+        arrays.extend(out.genpart_f32.into_iter().map(JaggedBuilder::finish));
+        arrays.push(out.genpart_pid.finish());
+        arrays.push(gen_weight.finish());
+        Ok(RecordBatch::try_new(self.schema(), arrays)?)
     }
-    let mut arrays: Vec<ArrayRef> = vec![
-        Arc::new(Int64Array::from(events)),
-        Arc::new(StringArray::from(vec![process; rows])),
-        Arc::new(Int32Array::from(indices)),
-        Arc::new(Float32Array::from(weights)),
-    ];
-    arrays.extend(
-        out.event_f32
-            .into_iter()
-            .map(|v| Arc::new(Float32Array::from(v)) as ArrayRef),
-    );
-    arrays.extend(out.part_f32.into_iter().map(JaggedBuilder::finish));
-    arrays.extend(out.part_i32.into_iter().map(JaggedBuilder::finish));
-    arrays.extend(out.bhadron_f32.into_iter().map(JaggedBuilder::finish));
-    arrays.extend(out.bhadron_i32.into_iter().map(JaggedBuilder::finish));
-    arrays.extend(out.genpart_f32.into_iter().map(JaggedBuilder::finish));
-    arrays.push(out.genpart_pid.finish());
-    arrays.push(gen_weight.finish());
-    Ok(RecordBatch::try_new(schema(), arrays)?)
 }
 
-/// The event's selected candidates into the particle columns; returns the `pfcand_sum_*`
+/// The label of each selected candidate (`keep`) of event `row`, one column per collection.
+fn label_candidates(
+    ids: &Jagged<u32>,
+    jets: &[Constituents],
+    row: usize,
+    keep: &[usize],
+    labels: &mut [JaggedBuilder<Int32Type>],
+) -> Result<(), ModuleError> {
+    let ids = ids.event(row);
+    if keep.last().is_some_and(|&i| i >= ids.len()) {
+        return Err(ModuleError::event(
+            row,
+            format!("{CANDIDATE_IDS} has fewer values than the candidates (a corrupt file?)"),
+        ));
+    }
+    for (constituents, column) in jets.iter().zip(labels) {
+        let owners = constituents.owners(row);
+        for &i in keep {
+            column.push(owners.get(&ids[i]).copied().unwrap_or(-1));
+        }
+        column.end_event();
+    }
+    Ok(())
+}
+
+/// The event's selected candidates (`keep`) into the particle columns; returns the `pfcand_sum_*`
 /// values in [`EVENT_F32`] order.
-fn particles(inputs: &Inputs, row: usize, out: &mut Columns) -> [f64; 6] {
+fn particles(inputs: &Inputs, row: usize, keep: &[usize], out: &mut Columns) -> [f64; 6] {
     let [pt, eta, phi, mass, d0, dz, d0err, dzerr] = inputs.pf_f32.map(|c| c.event(row));
     let [charge, pid] = inputs.pf_i32.map(|c| c.event(row));
     let pv_z = inputs.vertex_z.event(row).first().copied();
-    let keep: Vec<usize> = (0..pt.len())
-        .filter(|&i| eta[i].abs() <= ABS_ETA_MAX && pt[i] > 0.0)
-        .collect();
     let p4: Vec<P4> = keep
         .iter()
         .map(|&i| P4::from_pt_eta_phi_m(pt[i].into(), eta[i].into(), phi[i].into(), mass[i].into()))

@@ -18,9 +18,12 @@ fn delphes() -> PathBuf {
     path
 }
 
-/// The source on `files`, the process index counted from each event's record.
+/// The source on `files`, the process index counted from each event's record, the
+/// candidates labelled by the stored AK8 jets.
 fn source(files: &str) -> Result<DelphesSource, Vec<String>> {
-    configure::<DelphesSource>(&format!("files = [{files}]\nprocess = 'higgs2p'"))
+    configure::<DelphesSource>(&format!(
+        "files = [{files}]\nprocess = 'higgs2p'\nfat_jets = 'JetPUPPIAK8'"
+    ))
 }
 
 /// Each event's values of a column as f64.
@@ -123,6 +126,34 @@ fn the_truth_bosons_and_the_sample_are_found() {
     let numbers: Vec<f64> = value("event").into_iter().flatten().collect();
     assert_eq!(numbers.len(), 10);
     assert!(numbers.windows(2).all(|w| w[0] < w[1]), "{numbers:?}");
+}
+
+#[test]
+fn candidates_are_labelled_by_the_stored_jets_that_hold_them() {
+    let batch = read_all();
+    let value = |name: &str| events(batch.column_by_name(name).unwrap().as_ref());
+    let (labels, pts) = (value("part_fjlabel"), value("part_pt"));
+    for (e, (labels, pts)) in labels.iter().zip(&pts).enumerate() {
+        assert_eq!(labels.len(), pts.len(), "event {e}: a label per candidate");
+        assert!(labels.iter().all(|&l| l >= -1.0), "event {e}");
+    }
+    // The leading stored fat jet holds candidates in every event of this boosted sample,
+    // and not every candidate is in a fat jet.
+    assert!(labels.iter().all(|l| l.contains(&0.0)), "{labels:?}");
+    assert!(labels.iter().flatten().any(|&l| l == -1.0));
+    // Only the collections asked for are read and labelled.
+    let plain = configure::<DelphesSource>(&format!("files = [{:?}]\nprocess = 'x'", delphes()));
+    let schema = plain.unwrap().schema();
+    assert!(schema.column_with_name("part_fjlabel").is_none());
+    assert!(schema.column_with_name("part_label").is_none());
+    let e = configure::<DelphesSource>(&format!(
+        "files = [{:?}]\nprocess = 'x'\njets = 'JetPUPPI'",
+        delphes()
+    ))
+    .err()
+    .unwrap()
+    .join("\n");
+    assert!(e.contains("no branch 'JetPUPPI.Constituents'"), "{e}");
 }
 
 #[test]
