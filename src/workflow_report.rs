@@ -2,6 +2,7 @@
 //! its `[analysis]` (queries, working-point scan, ROC) and its plots, linked relative to the
 //! report so that the output directory can be moved or published as it is.
 
+use crate::shard_cli::COMMIT;
 use anyhow::{Context, Result};
 use hh4b_framework::atomic_file::write_atomic;
 use hh4b_framework::executor::RunSummary;
@@ -34,12 +35,47 @@ fn is_png(path: &Path) -> bool {
     path.extension().is_some_and(|e| e == "png")
 }
 
+/// The binary's commit and the CPU it ran on. Why the CPU: the same commit gave another
+/// optimum on an AVX2 VM than on an AVX-512 one (BENCHMARKS.md "The same commit on two
+/// CPUs"): the inference kernels are chosen at run time, and the toy's working points near
+/// D = 1 turn on single events.
+fn provenance() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            let line = info.lines().find(|l| l.starts_with("model name"))?;
+            Some(line.split_once(':')?.1.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    format!("commit {COMMIT}, on {cpu} with {}", vector_units())
+}
+
+/// The widest vector instructions this CPU has, as the kernels choose them.
+fn vector_units() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            "AVX-512"
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            "AVX2"
+        } else {
+            "SSE2"
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        std::env::consts::ARCH
+    }
+}
+
 /// The report as Markdown.
 pub fn render(out: &Path, title: &str, command: &str, passes: &[PassOutcome]) -> String {
     let mut md = format!("# {title}\n\n");
     let _ = writeln!(
         md,
-        "Made by `hh4b run {command}`: {} passes, each in its own directory beside this file.\n",
+        "Made by `hh4b run {command}` ({}): {} passes, each in its own directory beside this \
+         file.\n",
+        provenance(),
         passes.len()
     );
     for (i, p) in passes.iter().enumerate() {
@@ -148,6 +184,14 @@ mod tests {
         }];
         let md = render(out, "Title", "configs/x.toml", &passes);
         assert!(md.starts_with("# Title\n"), "{md}");
+        let made_by = format!("Made by `hh4b run configs/x.toml` (commit {COMMIT}, on ");
+        assert!(md.contains(&made_by), "{md}");
+        assert!(
+            ["AVX-512", "AVX2", "SSE2", std::env::consts::ARCH]
+                .iter()
+                .any(|v| md.contains(&format!(" with {v}): 1 passes"))),
+            "{md}"
+        );
         assert!(
             md.contains("## Pass 1: `infer` (configs/x/infer.toml)"),
             "{md}"
