@@ -124,7 +124,7 @@ fn assert_matches_in_padded_batches(model: &OnnxModel, r: &Reference) {
 /// The committed toy model, trained weights rather than random ones, through the same loader,
 /// rewrites and runner as the ParTClassifier module. The fixture holds the model's CRC-32: a
 /// retrained model needs `training/part_parity.py models/part_toy_seed1.onnx --out
-/// modules/tests/fixtures/part/reference_toy_seed1.json`.
+/// onnx/tests/fixtures/part/reference_toy_seed1.json`.
 #[test]
 fn the_committed_toy_model_matches_onnxruntime() {
     let path = committed_model("part_toy_seed1.onnx");
