@@ -46,7 +46,7 @@ fn main() {
     }
     let events = sophon_jets::events(&reference, 4);
     let params = format!(
-        "jets = 'ak4'\nmodel = '{}'\nbatch_size = {batch}",
+        "jets = 'ak4'\nmodel = '{}'\nitems_per_call = {batch}",
         model.display()
     );
     let t0 = Instant::now();

@@ -17,7 +17,7 @@ echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 value() { awk -F' = ' '/^jets_per_s/ {print $2}'; }
 printf "%-8s %-16s %-16s %s\n" threads "hh4b jets/s" "onnxruntime" ratio
 for t in 1 2; do
-  ours=$("$bin" --jets "$jets" --model "$model" --threads "$t" --batch "$batch" 2>/dev/null | value)
+  ours=$("$bin" --jets "$jets" --model "$model" --threads "$t" --batch "$batch" | value)
   theirs=$(PYTHONPATH=modules/scripts "$py" modules/scripts/bench_sophon.py --jets "$jets" \
     --model "$model" --threads "$t" --batch "$batch" | value)
   printf "%-8s %-16s %-16s %.2f\n" "$t" "$ours" "$theirs" "$(echo "$ours / $theirs" | bc -l)"
