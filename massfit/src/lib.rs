@@ -14,7 +14,6 @@ mod fit;
 mod grid;
 mod lm;
 mod model;
-mod simd;
 
 pub use correction::{Correction, CorrectionBinning, CorrectionBuilder, CorrectionError};
 pub use dcb::{Tails, double_sided_crystal_ball};

@@ -5,7 +5,7 @@
 //! solved for the others, and the trial point is clipped back into the box. A parameter with
 //! equal bounds is therefore fixed, which is how the peak-exchange refit holds a shape.
 
-use crate::simd::{self, Kernel};
+use hh4b_simd::{self as simd, Kernel};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -389,7 +389,7 @@ mod tests {
 
     #[test]
     fn normal_equations_give_the_same_bits_on_every_instruction_set() {
-        use crate::simd::Isa;
+        use hh4b_simd::Isa;
         let (m, n) = (37, 5);
         let jac: Vec<f64> = (0..m * n).map(|k| (k as f64 * 0.37).sin()).collect();
         let r: Vec<f64> = (0..m).map(|k| (k as f64 * 1.3).cos()).collect();

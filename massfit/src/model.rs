@@ -5,7 +5,7 @@ use crate::dcb::{Tails, log_dcb};
 use crate::exp_ln::exp;
 use crate::grid::{GRID_SIZE, MASS_MAX, MASS_MIN, cell_centre};
 use crate::lm::Residuals;
-use crate::simd::{self, Kernel};
+use hh4b_simd::{self as simd, Kernel};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::FRAC_PI_4;
 
@@ -497,7 +497,7 @@ impl BackgroundTerms {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::simd::Isa;
+    use hh4b_simd::Isa;
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {

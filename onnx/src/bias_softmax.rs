@@ -11,6 +11,7 @@
 
 use super::lanes::{lane_max, lane_sum};
 use super::rewrite::rewrite_all;
+use hh4b_simd::Kernel;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
@@ -107,8 +108,32 @@ impl BiasedSoftmaxRows {
                 bias.len()
             );
         }
+        hh4b_simd::run(SoftmaxBlocks {
+            exp_sum: &*self.exp_sum,
+            scores,
+            bias,
+            row,
+        })
+    }
+}
+
+/// The work of [`BiasedSoftmaxRows::run`], as a [`Kernel`] compiled for the CPU's widest
+/// vectors (the same bits on each; the exponential is tract's kernel for this CPU).
+struct SoftmaxBlocks<'a> {
+    exp_sum: &'a dyn MapReduce<f32, f32>,
+    scores: &'a mut [f32],
+    bias: &'a [f32],
+    row: usize,
+}
+
+impl Kernel for SoftmaxBlocks<'_> {
+    type Output = TractResult<()>;
+
+    #[inline(always)]
+    fn run(self) -> TractResult<()> {
+        let row = self.row;
         let block = row * (BLOCK / row).max(1);
-        for (scores, bias) in scores.chunks_mut(block).zip(bias.chunks(block)) {
+        for (scores, bias) in self.scores.chunks_mut(block).zip(self.bias.chunks(block)) {
             for (scores, bias) in scores.chunks_exact_mut(row).zip(bias.chunks_exact(row)) {
                 scores.iter_mut().zip(bias).for_each(|(s, b)| *s += b);
                 let max = lane_max(scores);
@@ -245,6 +270,27 @@ mod tests {
                 let diff = (got[3 * r + k] as f64 - want).abs();
                 assert!(diff < 1e-6, "row {r}: {got:?}");
             }
+        }
+    }
+
+    #[test]
+    fn rows_get_the_same_bits_on_every_instruction_set() {
+        let softmax = BiasedSoftmaxRows::new().unwrap();
+        let bias = crate::test_models::values(17 * 6, 4);
+        let rows = |isa| {
+            let mut scores = crate::test_models::values(17 * 6, 3);
+            let blocks = SoftmaxBlocks {
+                exp_sum: &*softmax.exp_sum,
+                scores: &mut scores,
+                bias: &bias,
+                row: 17,
+            };
+            hh4b_simd::run_on(isa, blocks).unwrap();
+            scores
+        };
+        let baseline = rows(hh4b_simd::Isa::Baseline);
+        for isa in hh4b_simd::Isa::available() {
+            assert_eq!(rows(isa), baseline, "{isa:?}");
         }
     }
 

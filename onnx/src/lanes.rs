@@ -2,7 +2,8 @@
 //!
 //! Why: a plain `iter().sum()` or `fold(max)` waits on every step for the one before, and the
 //! compiler may not reorder float additions; sixteen running lanes let it issue vector
-//! instructions on any x86-64 (SSE2 upwards) without `unsafe` or per-CPU builds. The order of
+//! instructions on any x86-64 (SSE2 upwards) without `unsafe`. They are inlined into their
+//! callers, so a caller compiled per instruction set ([`hh4b_simd`]) gets them in AVX2 too. The order of
 //! the additions depends only on the row's length, never on where it starts in memory, so the
 //! results are the same run to run. Element i always goes to lane i mod 16, so a row lengthened
 //! by padded keys (exact zeros in a sum, −∞ in a maximum) gives the same bits: an item's scores
@@ -12,6 +13,7 @@
 const LANES: usize = 16;
 
 /// The sum of `f` over `row`.
+#[inline(always)]
 pub fn lane_sum(row: &[f32], f: impl Fn(f32) -> f32) -> f32 {
     let (chunks, tail) = row.as_chunks::<LANES>();
     let mut lanes = [0f32; LANES];
@@ -27,6 +29,7 @@ pub fn lane_sum(row: &[f32], f: impl Fn(f32) -> f32) -> f32 {
 }
 
 /// The largest value of `row` (−∞ for an empty row; NaNs are passed over, as by `f32::max`).
+#[inline(always)]
 pub fn lane_max(row: &[f32]) -> f32 {
     let (chunks, tail) = row.as_chunks::<LANES>();
     let mut lanes = [f32::NEG_INFINITY; LANES];
@@ -44,6 +47,7 @@ pub fn lane_max(row: &[f32]) -> f32 {
 /// `f` of the tail's values, then `neutral` (for which `f` is not called) up to a full
 /// chunk: the tail takes the lanes' vector operations too (SophonAK4's class blocks have
 /// rows of 17).
+#[inline(always)]
 fn padded(tail: &[f32], neutral: f32, f: &impl Fn(f32) -> f32) -> [f32; LANES] {
     let mut chunk = [neutral; LANES];
     for (c, &x) in chunk.iter_mut().zip(tail) {
@@ -54,6 +58,7 @@ fn padded(tail: &[f32], neutral: f32, f: &impl Fn(f32) -> f32) -> [f32; LANES] {
 
 /// The lanes combined by halves (8 + 8, then 4 + 4, ...): four dependent steps instead of
 /// fifteen, which is what short rows (16 keys) pay most for.
+#[inline(always)]
 fn fold_halves(mut lanes: [f32; LANES], combine: impl Fn(f32, f32) -> f32) -> f32 {
     let mut width = LANES;
     while width > 1 {

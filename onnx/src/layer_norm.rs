@@ -5,7 +5,8 @@
 //! BENCHMARKS.md, AVX2) it falls back to a scalar loop whose every addition waits on the one
 //! before. That made layer norms 5 % of the paper-size ParT and 10 % of SophonAK4. Here the
 //! mean and the variance are summed in sixteen independent lanes, which the compiler turns
-//! into vector adds on any x86-64, in the same two passes (mean, then squared deviations) as
+//! into vector adds on any x86-64 (and AVX2 ones where the CPU has it, [`hh4b_simd`]), in the
+//! same two passes (mean, then squared deviations) as
 //! tract, so the result differs from tract's only by the order of the additions.
 //!
 //! The pass replaces every f32 `LayerNorm` over the last axis (tract detects them from the
@@ -16,6 +17,7 @@
 
 use super::lanes::lane_sum;
 use super::rewrite::rewrite_all;
+use hh4b_simd::Kernel;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
@@ -74,21 +76,45 @@ impl EvalOp for LastAxisLayerNorm {
             }
         }
         if dim > 0 {
-            for row in data.chunks_exact_mut(dim) {
-                normalize(row, eps);
-                if let Some((scale, bias)) = affine {
-                    row.iter_mut()
-                        .zip(scale.iter().zip(bias))
-                        .for_each(|(v, (s, b))| *v = *v * s + b);
-                }
-            }
+            hh4b_simd::run(NormRows {
+                data,
+                dim,
+                eps,
+                affine,
+            });
         }
         drop(plain);
         Ok(tvec!(x.into_tvalue()))
     }
 }
 
+/// The rows of one layer norm in place, as a [`Kernel`] compiled for the CPU's widest vectors
+/// (the same bits on each).
+struct NormRows<'a> {
+    data: &'a mut [f32],
+    dim: usize,
+    eps: f32,
+    affine: Option<(&'a [f32], &'a [f32])>,
+}
+
+impl Kernel for NormRows<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        for row in self.data.chunks_exact_mut(self.dim) {
+            normalize(row, self.eps);
+            if let Some((scale, bias)) = self.affine {
+                row.iter_mut()
+                    .zip(scale.iter().zip(bias))
+                    .for_each(|(v, (s, b))| *v = *v * s + b);
+            }
+        }
+    }
+}
+
 /// One row in place: `(x - mean) / sqrt(var + eps)`.
+#[inline(always)]
 fn normalize(row: &mut [f32], eps: f32) {
     let n = row.len() as f32;
     let mean = lane_sum(row, |x| x) / n;
@@ -250,6 +276,26 @@ mod tests {
                 "{k}: {} vs {want}",
                 got[k]
             );
+        }
+    }
+
+    #[test]
+    fn rows_get_the_same_bits_on_every_instruction_set() {
+        let (scale, bias) = (values(37, 12), values(37, 13));
+        let normed = |isa| {
+            let mut data = values(37 * 5, 11);
+            let rows = NormRows {
+                data: &mut data,
+                dim: 37,
+                eps: 1e-5,
+                affine: Some((&scale, &bias)),
+            };
+            hh4b_simd::run_on(isa, rows);
+            data
+        };
+        let baseline = normed(hh4b_simd::Isa::Baseline);
+        for isa in hh4b_simd::Isa::available() {
+            assert_eq!(normed(isa), baseline, "{isa:?}");
         }
     }
 

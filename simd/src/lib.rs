@@ -1,12 +1,14 @@
-//! The fit's hot loops compiled again for AVX2 and for AVX-512, chosen at run time, so one
-//! binary built for any x86-64 uses the vector units a CPU has.
+//! hh4b-simd: hot loops compiled again for AVX2 and for AVX-512, chosen at run time, so one
+//! binary built for any x86-64 uses the vector units a CPU has (the mass fit's model and
+//! normal equations, the ONNX runner's layer norms and softmax rows).
 //!
-//! Every version gives the same bits: the loops use only IEEE additions, multiplications and
-//! divisions in a fixed order (Rust never fuses or reorders them), whatever the width. The
-//! kernels' tests check it on every instruction set of the CPU they run on.
+//! Every version gives the same bits: the loops use only IEEE additions, multiplications,
+//! divisions and square roots in a fixed order (Rust never fuses or reorders them, and FMA is
+//! not enabled), whatever the width. The kernels' tests check it on every instruction set of
+//! the CPU they run on.
 
 /// A hot loop that [`run`] compiles once per instruction set.
-pub(crate) trait Kernel {
+pub trait Kernel {
     /// What the loop returns.
     type Output;
     /// The loop. Implementations are `#[inline(always)]`: the target features reach only
@@ -17,7 +19,7 @@ pub(crate) trait Kernel {
 
 /// The instruction sets a kernel is compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Isa {
+pub enum Isa {
     /// Whatever the binary was built for (SSE2 on a default x86-64 build).
     Baseline,
     /// AVX2: four doubles a vector.
@@ -47,7 +49,6 @@ impl Isa {
     }
 
     /// The instruction sets this CPU has, narrowest first.
-    #[cfg(test)]
     pub fn available() -> Vec<Isa> {
         [Isa::Baseline, Isa::Avx2, Isa::Avx512]
             .into_iter()
@@ -57,7 +58,7 @@ impl Isa {
 }
 
 /// Runs `kernel`, compiled for the widest instruction set the CPU has.
-pub(crate) fn run<K: Kernel>(kernel: K) -> K::Output {
+pub fn run<K: Kernel>(kernel: K) -> K::Output {
     let widest = [Isa::Avx512, Isa::Avx2]
         .into_iter()
         .find(|isa| isa.is_available())
@@ -66,7 +67,7 @@ pub(crate) fn run<K: Kernel>(kernel: K) -> K::Output {
 }
 
 /// Runs `kernel` compiled for `isa`, or for the baseline if the CPU lacks `isa`.
-pub(crate) fn run_on<K: Kernel>(isa: Isa, kernel: K) -> K::Output {
+pub fn run_on<K: Kernel>(isa: Isa, kernel: K) -> K::Output {
     #[cfg(target_arch = "x86_64")]
     {
         #[target_feature(enable = "avx2,avx512f")]
