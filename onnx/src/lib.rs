@@ -8,7 +8,9 @@
 //! `ScatterND`s ([`scatter`]), chains of 1×1 convolutions as one operator ([`pointwise_mlp`]),
 //! the attention bias added inside the softmax ([`bias_softmax`]) and that softmax run with
 //! the products around it, one head at a time ([`attention`]), layer norms with vector sums
-//! ([`layer_norm`]), run as the list of [`passes`]. Each pass is checked against tract's own
+//! ([`layer_norm`]), einsums that sum over nothing as a broadcast product ([`einsum_mul`]),
+//! element-wise operations of two tensors, one broadcast to the other, row by row
+//! ([`elementwise`]), run as the list of [`passes`]. Each pass is checked against tract's own
 //! graph in its unit tests.
 //! [`run_items`] feeds variable-length items at their real length, batched by similar length
 //! and run in parallel with rayon.
@@ -16,6 +18,8 @@
 pub mod attention;
 pub mod bench;
 pub mod bias_softmax;
+pub mod einsum_mul;
+pub mod elementwise;
 pub mod fold_if;
 mod lanes;
 pub mod layer_norm;

@@ -5,8 +5,8 @@
 //! it is on disk; [`fold_static_ifs`] removes exporter-made `If`s before tract sees it, and
 //! after tract's decluttering the [`Pass`]es run in order: a faster `ScatterND`, chains of
 //! 1×1 convolutions as one operator, the attention bias added inside the softmax, which then
-//! runs with the products around it, one head at a time, and layer norms that sum in vector
-//! lanes.
+//! runs with the products around it, one head at a time, layer norms that sum in vector
+//! lanes, and einsums that sum over nothing as broadcast products.
 
 use super::fold_if::{FoldedIf, fold_static_ifs};
 use super::passes::Pass;

@@ -3,6 +3,8 @@
 
 use super::attention::fuse_bias_attentions;
 use super::bias_softmax::fuse_bias_softmaxes;
+use super::einsum_mul::use_broadcast_products;
+use super::elementwise::use_elementwise_binaries;
 use super::layer_norm::use_last_axis_layer_norms;
 use super::pointwise_mlp::fuse_pointwise_mlps;
 use super::scatter::use_fast_scatters;
@@ -22,17 +24,24 @@ pub enum Pass {
     BiasAttention,
     /// Layer norms as [`LastAxisLayerNorm`](super::layer_norm::LastAxisLayerNorm).
     LayerNorm,
+    /// Einsums that sum over no axis as a broadcast product ([`einsum_mul`](super::einsum_mul)).
+    BroadcastProduct,
+    /// Sums, differences and products of two tensors, one broadcast to the other's shape, as
+    /// [`ElementwiseBinary`](super::elementwise::ElementwiseBinary).
+    Elementwise,
 }
 
 impl Pass {
     /// Every pass, in the order the loader runs them (the attention pass needs the softmaxes
     /// the one before it made).
-    pub const ALL: [Pass; 5] = [
+    pub const ALL: [Pass; 7] = [
         Pass::FastScatter,
         Pass::PointwiseMlp,
         Pass::BiasSoftmax,
         Pass::BiasAttention,
         Pass::LayerNorm,
+        Pass::BroadcastProduct,
+        Pass::Elementwise,
     ];
 
     /// Runs the pass on `model`; returns how many places it rewrote.
@@ -43,6 +52,8 @@ impl Pass {
             Pass::BiasSoftmax => fuse_bias_softmaxes(model),
             Pass::BiasAttention => fuse_bias_attentions(model),
             Pass::LayerNorm => use_last_axis_layer_norms(model),
+            Pass::BroadcastProduct => use_broadcast_products(model),
+            Pass::Elementwise => use_elementwise_binaries(model),
         }
     }
 }

@@ -192,12 +192,14 @@ fn sophonak4_loads_as_it_is_on_disk() {
     assert!(model.folded_ifs()[0].taken_then);
     // The published tagger is a small ParT: its pair MLP and the attentions of its eight
     // particle and two class blocks are fused as in the paper's model (its eleventh softmax
-    // with a bias is the output's, over logits plus a constant), its 44 layer norms replaced;
-    // its exporter computed the full pair matrix, so it has no ScatterND. Its scores are
-    // checked against onnxruntime in sophon_parity.rs.
+    // with a bias is the output's, over logits plus a constant), its 44 layer norms replaced,
+    // the per-head scales of its ten blocks made broadcast products, 52 sums, differences and
+    // products of variable tensors (the residual connections, the key mask, the pair
+    // features) run row by row; its exporter computed the full pair matrix, so it has no
+    // ScatterND. Its scores are checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
         Pass::ALL.map(|p| model.rewritten(p)),
-        [0, 1, 11, 10, 44],
+        [0, 1, 11, 10, 44, 10, 52],
         "{model:?}"
     );
     let err = model
