@@ -7,12 +7,13 @@
 //! `[N, P, C]` on both sides) and the key mask added to the pair bias (`[N, H, P, P]` plus
 //! `[N, 1, 1, P]`) ran through ndarray's generic broadcasting loop: 0.05 ms per residual sum
 //! of SophonAK4's 32 768 values, twenty per batch, and 0.4–0.6 ms for the mask
-//! (BENCHMARKS.md). Here the output is walked a row of its last axis at a time, each input
-//! giving a whole row or one value, and the compiler vectorises the rows.
+//! (BENCHMARKS.md). Here the output is walked a row of its last axis at a time, the other
+//! input giving a whole row or one value, and the compiler vectorises the rows.
 //!
 //! The pass replaces every f32 `Add`, `Sub` and `Mul` of two non-constant inputs of one rank
-//! whose output has the shape of one of them. The result is bit-identical to tract's: one
-//! IEEE operation per element.
+//! whose output has the shape of one of them; the result is written into that one, in place
+//! where nothing else reads it. It is bit-identical to tract's: one IEEE operation per
+//! element.
 
 use super::rewrite::rewrite_all;
 use hh4b_simd::Kernel;
@@ -32,8 +33,8 @@ pub enum Arithmetic {
     Mul,
 }
 
-/// `a ∘ b` element by element for two f32 tensors of one rank, each axis of one of them
-/// either that of the other or 1 (numpy broadcasting without new axes).
+/// `a ∘ b` element by element for two f32 tensors of one rank, one of them broadcast to the
+/// other's shape (each of its axes the other's or 1).
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct ElementwiseBinary {
     /// Which operation.
@@ -52,8 +53,8 @@ impl Op for ElementwiseBinary {
     op_as_typed_op!();
 }
 
-/// One input as the output's rows see it: for each axis but the last, its stride (0 where
-/// the input has size 1), and whether its last axis is a whole row or one value.
+/// The input that broadcasts, as the rows of the output see it: for each axis but the last,
+/// its stride (0 where it has size 1), and whether its last axis is a whole row or one value.
 struct RowSource<'a> {
     data: &'a [f32],
     strides: TVec<usize>,
@@ -86,71 +87,60 @@ impl EvalOp for ElementwiseBinary {
 
     fn eval(&self, _ctx: &EvalContext, inputs: TVec<TValue>) -> TractResult<TVec<TValue>> {
         let (a, b) = args_2!(inputs);
-        let out_shape: TVec<usize> = a
-            .shape()
-            .iter()
-            .zip(b.shape())
-            .map(|(&x, &y)| if x == 1 { y } else { x })
-            .collect();
-        let fits = |shape: &[usize]| {
-            shape.len() == out_shape.len()
-                && shape
-                    .iter()
-                    .zip(&out_shape)
-                    .all(|(&d, &o)| d == o || d == 1)
+        let fits = |small: &[usize], big: &[usize]| {
+            !big.is_empty()
+                && small.len() == big.len()
+                && small.iter().zip(big).all(|(&d, &o)| d == o || d == 1)
         };
-        if out_shape.is_empty() || !fits(a.shape()) || !fits(b.shape()) {
+        // The result goes into the input of the output's shape, in place where tract holds
+        // it only here (as its own binary operators do): a fresh tensor per operator cost
+        // the paper-size ParT 7 % in allocations.
+        let (big, small, small_on_left) = if fits(b.shape(), a.shape()) {
+            (a, b, false)
+        } else if fits(a.shape(), b.shape()) {
+            (b, a, true)
+        } else {
             bail!(
-                "ElementwiseBinary: shapes {:?} and {:?} do not broadcast",
+                "ElementwiseBinary: shapes {:?} and {:?} do not broadcast to one of them",
                 a.shape(),
                 b.shape()
             );
-        }
-        let mut output = Tensor::zero::<f32>(&out_shape)?;
+        };
+        let shape: TVec<usize> = big.shape().into();
+        let mut output = big.into_tensor();
         let mut plain_out = output.try_as_plain_ram_mut()?;
         let out = plain_out.as_slice_mut::<f32>()?;
-        let (plain_a, plain_b) = (a.try_as_plain_ram()?, b.try_as_plain_ram()?);
-        let left = RowSource::new(plain_a.as_slice::<f32>()?, a.shape(), &out_shape);
-        let right = RowSource::new(plain_b.as_slice::<f32>()?, b.shape(), &out_shape);
-        let shape = &out_shape[..];
-        let (left, right) = (&left, &right);
+        let plain_small = small.try_as_plain_ram()?;
+        let other = &RowSource::new(plain_small.as_slice::<f32>()?, small.shape(), &shape);
+        let shape = &shape[..];
+        // `f(x, y)` with `x` from the left input, whichever is updated in place.
+        macro_rules! rows {
+            ($op:tt) => {
+                if small_on_left {
+                    hh4b_simd::run(Rows { f: |o: f32, x: f32| x $op o, out, shape, other })
+                } else {
+                    hh4b_simd::run(Rows { f: |o: f32, y: f32| o $op y, out, shape, other })
+                }
+            };
+        }
         match self.op {
-            Arithmetic::Add => hh4b_simd::run(Rows {
-                f: |x: f32, y: f32| x + y,
-                out,
-                shape,
-                left,
-                right,
-            }),
-            Arithmetic::Sub => hh4b_simd::run(Rows {
-                f: |x: f32, y: f32| x - y,
-                out,
-                shape,
-                left,
-                right,
-            }),
-            Arithmetic::Mul => hh4b_simd::run(Rows {
-                f: |x: f32, y: f32| x * y,
-                out,
-                shape,
-                left,
-                right,
-            }),
+            Arithmetic::Add => rows!(+),
+            Arithmetic::Sub => rows!(-),
+            Arithmetic::Mul => rows!(*),
         }
         drop(plain_out);
         Ok(tvec!(output.into_tvalue()))
     }
 }
 
-/// `out` ← `f(left, right)`, a row of the last axis at a time, as a [`Kernel`] compiled for
-/// the CPU's widest vectors (the same bits on each). The rows' offsets in each input move
-/// like an odometer over the other axes.
+/// `out` ← `f(out, other)`, a row of the last axis at a time, as a [`Kernel`] compiled for
+/// the CPU's widest vectors (the same bits on each). The offset of `other`'s row moves like
+/// an odometer over the other axes.
 struct Rows<'a, F> {
     f: F,
     out: &'a mut [f32],
     shape: &'a [usize],
-    left: &'a RowSource<'a>,
-    right: &'a RowSource<'a>,
+    other: &'a RowSource<'a>,
 }
 
 impl<F: Fn(f32, f32) -> f32> Kernel for Rows<'_, F> {
@@ -162,8 +152,7 @@ impl<F: Fn(f32, f32) -> f32> Kernel for Rows<'_, F> {
             f,
             out,
             shape,
-            left,
-            right,
+            other,
         } = self;
         let width = shape[shape.len() - 1];
         if width == 0 {
@@ -171,36 +160,24 @@ impl<F: Fn(f32, f32) -> f32> Kernel for Rows<'_, F> {
         }
         let outer = &shape[..shape.len() - 1];
         let mut index: TVec<usize> = tvec![0; outer.len()];
-        let (mut l, mut r) = (0usize, 0usize);
+        let mut at = 0usize;
         for row in out.chunks_exact_mut(width) {
-            match (left.whole_rows, right.whole_rows) {
-                (true, true) => {
-                    let (x, y) = (&left.data[l..l + width], &right.data[r..r + width]);
-                    for ((o, &x), &y) in row.iter_mut().zip(x).zip(y) {
-                        *o = f(x, y);
-                    }
-                }
-                (true, false) => {
-                    let (x, y) = (&left.data[l..l + width], right.data[r]);
-                    row.iter_mut().zip(x).for_each(|(o, &x)| *o = f(x, y));
-                }
-                (false, true) => {
-                    let (x, y) = (left.data[l], &right.data[r..r + width]);
-                    row.iter_mut().zip(y).for_each(|(o, &y)| *o = f(x, y));
-                }
-                (false, false) => row.fill(f(left.data[l], right.data[r])),
+            if other.whole_rows {
+                let values = &other.data[at..at + width];
+                row.iter_mut().zip(values).for_each(|(o, &v)| *o = f(*o, v));
+            } else {
+                let value = other.data[at];
+                row.iter_mut().for_each(|o| *o = f(*o, value));
             }
             // The next row: the last outer axis not at its end steps on, the ones after it
             // go back to 0.
             for k in (0..outer.len()).rev() {
                 index[k] += 1;
-                l += left.strides[k];
-                r += right.strides[k];
+                at += other.strides[k];
                 if index[k] < outer[k] {
                     break;
                 }
-                l -= left.strides[k] * outer[k];
-                r -= right.strides[k] * outer[k];
+                at -= other.strides[k] * outer[k];
                 index[k] = 0;
             }
         }
@@ -262,15 +239,19 @@ fn elementwise_binary(model: &TypedModel, id: usize) -> TractResult<Option<Eleme
         .all(|f| f.datum_type == f32::datum_type());
     // Constants stay with tract, which folds them into the operators it compiles.
     let variable = a.konst.is_none() && b.konst.is_none();
-    // Each axis of the output is that of `a` or of `b`, the other's being the same or 1: the
+    // The output has the shape of `a` or of `b`, each axis of the other the same or 1: the
     // shapes the operator's own check accepts, known here symbol for symbol.
-    let broadcast = a.rank() == out.rank()
-        && b.rank() == out.rank()
-        && out.rank() > 0
-        && (0..out.rank()).all(|k| {
-            let (x, y, o) = (&a.shape[k], &b.shape[k], &out.shape[k]);
-            (x == o && (y == o || y.is_one())) || (y == o && x.is_one())
-        });
+    let broadcasts_into = |small: &TypedFact, big: &TypedFact| {
+        big.shape == out.shape
+            && small.rank() == big.rank()
+            && big.rank() > 0
+            && small
+                .shape
+                .iter()
+                .zip(big.shape.iter())
+                .all(|(d, o)| d == o || d.is_one())
+    };
+    let broadcast = broadcasts_into(b, a) || broadcasts_into(a, b);
     Ok((f32_only && variable && broadcast).then_some(ElementwiseBinary { op }))
 }
 
@@ -330,7 +311,7 @@ mod tests {
     fn broadcast_sums_differences_and_products_have_tracts_bits() {
         let cases: [[&[usize]; 2]; 5] = [
             // A residual connection, a key mask over heads and queries, a per-channel shift,
-            // the mask on the left, a scalar against a row.
+            // the mask on the left, a scalar on the left.
             [&[2, 3, 5], &[2, 3, 5]],
             [&[2, 4, 3, 5], &[2, 1, 1, 5]],
             [&[2, 4, 6], &[1, 4, 1]],
@@ -350,36 +331,39 @@ mod tests {
     fn rows_get_the_same_bits_on_every_instruction_set() {
         let (a, b) = (values(2 * 3 * 19, 5), values(2 * 19, 6));
         let shape = [2, 3, 19];
-        let left = RowSource::new(&a, &shape, &shape);
-        let right = RowSource::new(&b, &[2, 1, 19], &shape);
-        let sums = |isa| {
-            let mut out = vec![0f32; a.len()];
+        let other = RowSource::new(&b, &[2, 1, 19], &shape);
+        let differences = |isa| {
+            let mut out = a.clone();
             let rows = Rows {
                 f: |x: f32, y: f32| x - y,
                 out: &mut out,
                 shape: &shape,
-                left: &left,
-                right: &right,
+                other: &other,
             };
             hh4b_simd::run_on(isa, rows);
             out
         };
-        let baseline = sums(hh4b_simd::Isa::Baseline);
+        let baseline = differences(hh4b_simd::Isa::Baseline);
         assert_eq!(baseline[3 * 19 + 4], a[3 * 19 + 4] - b[19 + 4]);
         for isa in hh4b_simd::Isa::available() {
-            assert_eq!(sums(isa), baseline, "{isa:?}");
+            assert_eq!(differences(isa), baseline, "{isa:?}");
         }
     }
 
     #[test]
-    fn constants_are_left_to_tract() {
+    fn constants_and_two_way_broadcasts_are_left_to_tract() {
         let mut model = TypedModel::default();
         let a = model.add_source("a", f32::fact([2, 3])).unwrap();
         let konst = model
             .add_const("c", Tensor::from_shape(&[2, 3], &values(6, 3)).unwrap())
             .unwrap();
+        let column = model.add_source("column", f32::fact([2, 1])).unwrap();
+        let row = model.add_source("row", f32::fact([1, 3])).unwrap();
         let constant = model.wire_node("constant", mul(), &[a, konst]).unwrap();
-        model.select_output_outlets(&constant).unwrap();
+        let outer = model.wire_node("outer", add(), &[column, row]).unwrap();
+        model
+            .select_output_outlets(&[constant[0], outer[0]])
+            .unwrap();
         assert_eq!(use_elementwise_binaries(&mut model).unwrap(), 0);
     }
 

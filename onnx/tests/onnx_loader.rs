@@ -193,13 +193,13 @@ fn sophonak4_loads_as_it_is_on_disk() {
     // The published tagger is a small ParT: its pair MLP and the attentions of its eight
     // particle and two class blocks are fused as in the paper's model (its eleventh softmax
     // with a bias is the output's, over logits plus a constant), its 44 layer norms replaced,
-    // the per-head scales of its ten blocks made broadcast products, 52 sums, differences and
+    // the per-head scales of its ten blocks made broadcast products, 47 sums, differences and
     // products of variable tensors (the residual connections, the key mask, the pair
     // features) run row by row; its exporter computed the full pair matrix, so it has no
     // ScatterND. Its scores are checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
         Pass::ALL.map(|p| model.rewritten(p)),
-        [0, 1, 11, 10, 44, 10, 52],
+        [0, 1, 11, 10, 44, 10, 47],
         "{model:?}"
     );
     let err = model
