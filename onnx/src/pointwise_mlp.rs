@@ -15,6 +15,7 @@
 //! is a unit test here; parity of whole models with onnxruntime is the ParT parity test.
 
 use super::rewrite::rewrite_all;
+use hh4b_simd::Kernel;
 use tract_onnx::prelude::*;
 use tract_onnx::tract_core::internal::*;
 use tract_onnx::tract_core::ops::binary::TypedBinOp;
@@ -109,17 +110,50 @@ impl EvalOp for PointwiseMlp {
         let erf = Func::Erf.ew_f32()?;
         let widest = self.layers.iter().map(|k| k.outputs).max().unwrap_or(0);
         let mut buffers = [vec![0f32; widest * TILE], vec![0f32; widest * TILE]];
-        for (x, out) in x
+        hh4b_simd::run(Items {
+            mlp: self,
+            x,
+            out,
+            shape: [c, l, last.outputs],
+            buffers: &mut buffers,
+            erf: &*erf,
+        })?;
+        drop(plain_out);
+        Ok(tvec!(output.into_tvalue()))
+    }
+}
+
+/// Every item of one evaluation, tile by tile, as a [`Kernel`] compiled for the CPU's widest
+/// vectors: the bias rows and the GELU around the products (`matrixmultiply` and tract's
+/// `erf` pick their own kernels), the same bits on each.
+struct Items<'a> {
+    mlp: &'a PointwiseMlp,
+    x: &'a [f32],
+    out: &'a mut [f32],
+    /// Input channels, columns, output channels.
+    shape: [usize; 3],
+    buffers: &'a mut [Vec<f32>; 2],
+    erf: &'a dyn tract_onnx::tract_core::tract_linalg::element_wise::ElementWise<f32>,
+}
+
+impl Kernel for Items<'_> {
+    type Output = TractResult<()>;
+
+    #[inline(always)]
+    fn run(self) -> TractResult<()> {
+        let [c, l, outputs] = self.shape;
+        for (x, out) in self
+            .x
             .chunks_exact(c * l)
-            .zip(out.chunks_exact_mut(last.outputs * l))
+            .zip(self.out.chunks_exact_mut(outputs * l))
         {
             for start in (0..l).step_by(TILE) {
                 let width = TILE.min(l - start);
-                self.tile(x, out, l, start, width, &mut buffers, &*erf)?;
+                self.mlp
+                    .tile(x, out, l, start, width, self.buffers, self.erf)?;
             }
         }
-        drop(plain_out);
-        Ok(tvec!(output.into_tvalue()))
+        Ok(())
     }
 }
 
@@ -127,6 +161,7 @@ impl PointwiseMlp {
     /// Columns `start..start + width` of one item: `x` is `[C, l]`, `out` is `[C_out, l]`;
     /// the layers in between write to the two scratch buffers in turn.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn tile(
         &self,
         x: &[f32],
@@ -165,6 +200,7 @@ impl PointwiseMlp {
 
 /// `dst[o, j] = gelu?(b[o] + Σ_i W[o, i] src[i, j])` for `j < width`, rows `src_stride` and
 /// `dst_stride` apart.
+#[inline(always)]
 fn apply_layer(
     layer: &PointwiseLayer,
     src: &[f32],
@@ -403,6 +439,41 @@ mod tests {
         }
         let err = apply_layer(&layer, &src[..6], 5, &mut dst, 6, 4, &*erf).unwrap_err();
         assert!(err.to_string().contains("too small"), "{err}");
+    }
+
+    #[test]
+    fn items_get_the_same_bits_on_every_instruction_set() {
+        let layer = |outputs, inputs, seed| PointwiseLayer {
+            outputs,
+            inputs,
+            weight: values(outputs * inputs, seed).into(),
+            bias: values(outputs, seed + 1).into(),
+            gelu: true,
+        };
+        let mlp = PointwiseMlp {
+            layers: vec![layer(5, 3, 1), layer(2, 5, 3)],
+        };
+        // Two items of 300 columns: a full tile and a part of one each.
+        let x = values(2 * 3 * 300, 5);
+        let erf = Func::Erf.ew_f32().unwrap();
+        let run = |isa| {
+            let mut out = vec![0f32; 2 * 2 * 300];
+            let mut buffers = [vec![0f32; 5 * TILE], vec![0f32; 5 * TILE]];
+            let items = Items {
+                mlp: &mlp,
+                x: &x,
+                out: &mut out,
+                shape: [3, 300, 2],
+                buffers: &mut buffers,
+                erf: &*erf,
+            };
+            hh4b_simd::run_on(isa, items).unwrap();
+            out
+        };
+        let baseline = run(hh4b_simd::Isa::Baseline);
+        for isa in hh4b_simd::Isa::available() {
+            assert_eq!(run(isa), baseline, "{isa:?}");
+        }
     }
 
     /// erf by its Taylor series (enough terms for |x| < 3).
