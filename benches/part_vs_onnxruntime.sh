@@ -11,6 +11,8 @@
 # threads: both figures are wall time per event. Needs `cargo build --release --bin hh4b` and
 # the venv with onnxruntime. N_PF_LIST, BATCH_LIST and THREADS_LIST (space-separated) override the shapes.
 # HH4B_BEFORE=<another hh4b binary> adds its column (e.g. a build before an optimisation).
+# ROUNDS=N runs every side N times, alternating, and prints the medians (a shared VM's speed
+# drifts by 20 % within minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 model=${1:-../shared/models/part_paper_random.onnx}
@@ -21,16 +23,26 @@ value() { awk -F' = ' '/^ms_per_item/ {print $2}'; }
 grep -m1 "model name" /proc/cpuinfo
 echo "cores: $(nproc); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 before=${HH4B_BEFORE:-}
+rounds=${ROUNDS:-1}
+# The median of the values on stdin (one a line).
+median() { sort -g | awk '{v[NR] = $1} END {print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2}'; }
+bench() { "$1" model-bench "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value; }
+echo "median of $rounds round(s), the sides alternating within each"
 printf "%-6s %-6s %-8s %-14s %-14s %-14s %s\n" n_pf batch threads "hh4b ms/ev" "ort ms/ev" "hh4b/ort speed" "${before:+before ms/ev}"
 for n_pf in ${N_PF_LIST:-256 213}; do
   for batch in ${BATCH_LIST:-1 4}; do
     for t in ${THREADS_LIST:-1 2}; do
-      ours=$("$hh4b" model-bench "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
-      theirs=$("$python" benches/model_bench_ort.py "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
-      old=""
-      if [ -n "$before" ]; then
-        old=$("$before" model-bench "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)
-      fi
+      ours="" theirs="" old=""
+      for _ in $(seq "$rounds"); do
+        ours+="$(bench "$hh4b")"$'\n'
+        theirs+="$("$python" benches/model_bench_ort.py "$model" --n-pf "$n_pf" --batch "$batch" --threads "$t" --iters "$iters" | value)"$'\n'
+        if [ -n "$before" ]; then
+          old+="$(bench "$before")"$'\n'
+        fi
+      done
+      ours=$(printf "%s" "$ours" | median)
+      theirs=$(printf "%s" "$theirs" | median)
+      [ -n "$old" ] && old=$(printf "%s" "$old" | median)
       printf "%-6s %-6s %-8s %-14s %-14s %-14.2f %s\n" "$n_pf" "$batch" "$t" "$ours" "$theirs" "$(echo "$theirs / $ours" | bc -l)" "$old"
     done
   done
