@@ -10,7 +10,8 @@
 //! the products around it, one head at a time ([`attention`]), layer norms with vector sums
 //! ([`layer_norm`]), einsums that sum over nothing as a broadcast product ([`einsum_mul`]),
 //! element-wise operations of two tensors, one broadcast to the other, row by row
-//! ([`elementwise`]), run as the list of [`passes`]. Each pass is checked against tract's own
+//! ([`elementwise`]), the pair indices of the pair embedding written out ([`triangle`]), run as
+//! the list of [`passes`]. Each pass is checked against tract's own
 //! graph in its unit tests.
 //! [`run_items`] feeds variable-length items at their real length, batched by similar length
 //! and run in parallel with rayon.
@@ -32,6 +33,7 @@ pub mod scatter;
 pub mod synthetic;
 #[cfg(test)]
 mod test_models;
+pub mod triangle;
 
 pub use fold_if::{FoldedIf, fold_static_ifs};
 pub use model::{InputSpec, NodeTime, OnnxError, OnnxModel};

@@ -8,6 +8,7 @@ use super::elementwise::use_elementwise_binaries;
 use super::layer_norm::use_last_axis_layer_norms;
 use super::pointwise_mlp::fuse_pointwise_mlps;
 use super::scatter::use_fast_scatters;
+use super::triangle::use_triangle_indices;
 use tract_onnx::prelude::*;
 
 /// One pass of the loader.
@@ -29,12 +30,15 @@ pub enum Pass {
     /// Sums, differences and products of two tensors, one broadcast to the other's shape, as
     /// [`ElementwiseBinary`](super::elementwise::ElementwiseBinary).
     Elementwise,
+    /// `NonZero(Trilu(...))` of a matrix of one value as
+    /// [`TriangleIndices`](super::triangle::TriangleIndices).
+    TriangleIndices,
 }
 
 impl Pass {
     /// Every pass, in the order the loader runs them (the attention pass needs the softmaxes
     /// the one before it made).
-    pub const ALL: [Pass; 7] = [
+    pub const ALL: [Pass; 8] = [
         Pass::FastScatter,
         Pass::PointwiseMlp,
         Pass::BiasSoftmax,
@@ -42,6 +46,7 @@ impl Pass {
         Pass::LayerNorm,
         Pass::BroadcastProduct,
         Pass::Elementwise,
+        Pass::TriangleIndices,
     ];
 
     /// Runs the pass on `model`; returns how many places it rewrote.
@@ -54,6 +59,7 @@ impl Pass {
             Pass::LayerNorm => use_last_axis_layer_norms(model),
             Pass::BroadcastProduct => use_broadcast_products(model),
             Pass::Elementwise => use_elementwise_binaries(model),
+            Pass::TriangleIndices => use_triangle_indices(model),
         }
     }
 }

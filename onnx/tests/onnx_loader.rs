@@ -196,10 +196,10 @@ fn sophonak4_loads_as_it_is_on_disk() {
     // the per-head scales of its ten blocks made broadcast products, 47 sums, differences and
     // products of variable tensors (the residual connections, the key mask, the pair
     // features) run row by row; its exporter computed the full pair matrix, so it has no
-    // ScatterND. Its scores are checked against onnxruntime in sophon_parity.rs.
+    // ScatterND and no triangle of pair indices. Its scores are checked against onnxruntime in sophon_parity.rs.
     assert_eq!(
         Pass::ALL.map(|p| model.rewritten(p)),
-        [0, 1, 11, 10, 44, 10, 47],
+        [0, 1, 11, 10, 44, 10, 47, 0],
         "{model:?}"
     );
     let err = model

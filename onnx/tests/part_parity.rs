@@ -87,6 +87,11 @@ fn tiny_part_matches_onnxruntime_one_event_at_a_time() {
         3,
         "the three blocks run their attention one head at a time"
     );
+    assert_eq!(
+        model.rewritten(Pass::TriangleIndices),
+        1,
+        "the pair embedding's pair indices are written out, not searched for"
+    );
     assert_matches_one_at_a_time(&model, &reference("reference.json"));
 }
 
