@@ -4,7 +4,7 @@
 //! `einsum('bthd,h->btdh', x, c_attn)` (ParT's `scale_heads`). No axis is summed, so it is
 //! an element-wise product and a transpose, but tract's code generation lowers every
 //! two-input `EinSum` to a matrix product, here with an inner dimension of one: 0.55 ms of
-//! SophonAK4's 24 ms per batch of 16 jets at 32 particles, for each of its eight blocks, on
+//! SophonAK4's 24 ms per batch of 16 jets at 32 particles, for each of its ten blocks, on
 //! 32 768 multiplications (BENCHMARKS.md). tract has the same rewrite, but fires it only for
 //! the einsums its own `ConvTranspose` lowering makes.
 //!
