@@ -119,6 +119,11 @@ fn entry_offsets(
             "entry-offset table has {count} entries for {entries}"
         ));
     }
+    // The key's entry count, not yet checked against the bytes: a damaged key must not make
+    // a huge allocation (an abort, not an error, where memory is short).
+    if table.len().saturating_sub(4) / 4 < entries {
+        return Err("entry-offset table cut short".into());
+    }
     let mut out = Vec::with_capacity(entries + 1);
     for i in 0..entries {
         let raw = c.i32().map_err(bad)?;
@@ -159,5 +164,19 @@ mod tests {
                 .unwrap_err()
                 .contains("cut short")
         );
+    }
+
+    #[test]
+    fn a_damaged_entry_count_is_an_error_before_any_allocation() {
+        // A key claiming 2³¹ − 1 entries over a table of three: refused from the table's
+        // length, not after asking for 16 GiB of offsets.
+        let mut table: Vec<u8> = i32::MAX.to_be_bytes().to_vec();
+        table.extend([10i32, 14, 22].iter().flat_map(|v| v.to_be_bytes()));
+        let (result, largest) = crate::allocations::largest_allocation(|| {
+            entry_offsets(&table, i32::MAX as usize, 10, 20)
+        });
+        let err = result.unwrap_err();
+        assert!(err.contains("cut short"), "{err}");
+        assert!(largest < 1 << 20, "asked for {largest} bytes");
     }
 }

@@ -14,7 +14,9 @@ pub(crate) fn decompress(payload: &[u8], objlen: usize) -> Result<Vec<u8>, Strin
     if payload.len() == objlen {
         return Ok(payload.to_vec());
     }
-    let mut out = vec![0u8; objlen];
+    // Grown block by block, as the blocks' headers say: a damaged key's object length must
+    // not make a huge allocation before the data has shown it holds that much.
+    let mut out = Vec::with_capacity(objlen.min(payload.len().saturating_mul(4)));
     let (mut read, mut written) = (0usize, 0usize);
     while written < objlen {
         let header = payload.get(read..read + HEADER).ok_or_else(|| {
@@ -30,11 +32,15 @@ pub(crate) fn decompress(payload: &[u8], objlen: usize) -> Result<Vec<u8>, Strin
             .ok_or_else(|| {
                 format!("a compressed block of {packed} bytes runs past the data (truncated?)")
             })?;
-        let dst = out
-            .get_mut(written..written + unpacked)
-            .ok_or_else(|| format!("blocks unpack to more than the {objlen} bytes announced"))?;
+        if written + unpacked > objlen {
+            return Err(format!(
+                "blocks unpack to more than the {objlen} bytes announced"
+            ));
+        }
+        out.resize(written + unpacked, 0);
         let tag = [header[0], header[1]];
-        unpack(tag, src, dst).map_err(|e| format!("{} block: {e}", codec_name(tag)))?;
+        unpack(tag, src, &mut out[written..])
+            .map_err(|e| format!("{} block: {e}", codec_name(tag)))?;
         read += HEADER + packed;
         written += unpacked;
     }
@@ -118,5 +124,15 @@ mod tests {
         assert!(e.contains("truncated"), "{e}");
         let e = decompress(&block(b"ZL", &[0; 4], 100), 100).unwrap_err();
         assert!(e.starts_with("zlib block"), "{e}");
+    }
+
+    #[test]
+    fn a_damaged_object_length_sizes_no_buffer_before_the_blocks_show_it() {
+        // A key claiming 2³¹ − 1 bytes for one block of 100.
+        let payload = block(b"ZL", &[0; 4], 100);
+        let (result, largest) =
+            crate::allocations::largest_allocation(|| decompress(&payload, i32::MAX as usize));
+        assert!(result.unwrap_err().starts_with("zlib block"));
+        assert!(largest < 1 << 20, "asked for {largest} bytes");
     }
 }

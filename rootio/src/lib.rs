@@ -26,6 +26,8 @@ mod basket;
 mod bytes;
 mod compression;
 pub mod error;
+#[cfg(feature = "fuzzing")]
+pub mod fuzzing;
 pub mod layout;
 mod meta;
 mod read;
@@ -38,5 +40,7 @@ pub use error::{Result, RootError};
 pub use layout::{Element, Layout, Shape};
 pub use tree::{BranchInfo, RootTree};
 
+#[cfg(test)]
+mod allocations;
 #[cfg(test)]
 mod tests;

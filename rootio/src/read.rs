@@ -104,12 +104,13 @@ fn gather(
     let size = layout.element.size();
     let (per_entry, header) = match layout.shape {
         Shape::Scalar => (Some(size), 0),
-        Shape::Fixed(n) => (Some(size * n), 0),
+        // A dimension from the leaf's title: any number a damaged file writes there.
+        Shape::Fixed(n) => (Some(size.saturating_mul(n)), 0),
         Shape::Counted | Shape::RefArrays => (None, 0),
         Shape::Vector => (None, VECTOR_HEADER),
     };
     if let Some(per) = per_entry {
-        if basket.data.len() != entries * per {
+        if entries.checked_mul(per) != Some(basket.data.len()) {
             return Err(format!(
                 "{} bytes for {entries} entries of {per} bytes",
                 basket.data.len()
@@ -222,4 +223,28 @@ fn primitive<T: ArrowPrimitiveType, const N: usize>(
         })
         .collect();
     Arc::new(PrimitiveArray::<T>::new(ScalarBuffer::from(values), None))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fixed_array_too_large_for_memory_is_an_error_not_an_overflow() {
+        let basket = Basket {
+            data: vec![0; 8],
+            offsets: None,
+        };
+        let layout = Layout {
+            element: Element::F32,
+            shape: Shape::Fixed(usize::MAX / 2),
+        };
+        let mut g = Gathered {
+            raw: Vec::new(),
+            offsets: Some(vec![0]),
+            inner: None,
+        };
+        let err = gather(&basket, layout, 1, 0..1, &mut g).unwrap_err();
+        assert!(err.contains("8 bytes for 1 entries"), "{err}");
+    }
 }
