@@ -10,8 +10,10 @@ An implementation independent of the Rust one (`modules/src/io/delphes_source/nt
 written from `shared/reference/NTUPLER.md` (sections 2-4 and 8): candidate selection, the
 4-vectors from (PT, Eta, Phi, Mass), dz relative to the first vertex, deta/dphi/dr to the
 candidates' sum, the sums, the truth Higgs pair, the b hadrons, the stored heavy bosons and
-tops (genpart_*) and the process_index counted from them, and part_fjlabel (the stored AK8 jet
-whose Constituents refer to each candidate, matched by unique id; the last one wins). For each column: every
+tops (genpart_*) and the process_index counted from them, part_fjlabel (the stored AK8 jet
+whose Constituents refer to each candidate, matched by unique id; the last one wins) and the
+stored AK8 jets (section 6: fj_pt/eta/phi/mass, fj_energy from SetPtEtaPhiM, fj_nparticles
+counting the constituents that are candidates of the event). For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -123,6 +125,17 @@ def jet_labels(candidate_ids, jets):
     return np.array([owner.get(int(u), -1) for u in candidate_ids])
 
 
+def fat_jet_columns(ak8, fat_jets, candidate_ids):
+    pt, eta, phi, mass = (ak8[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
+    known = {int(u) for u in candidate_ids}
+    return {
+        "fj_pt": pt, "fj_eta": eta, "fj_phi": phi, "fj_mass": mass,
+        "fj_energy": np.sqrt((pt * np.cosh(eta)) ** 2 + mass ** 2),
+        "fj_nparticles": np.array([sum(int(u) in known for u in refs) for refs in fat_jets],
+                                  dtype=np.float64),
+    }
+
+
 def event_columns(pf, vz, gen, fat_jets):
     pt, eta, phi, mass = (pf[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     keep = (np.abs(pf["Eta"]) <= 5) & (pf["PT"] > 0)
@@ -195,10 +208,14 @@ def main(path, out_path):
     gen = {m: tree[f"Particle.{m}"].array(library="np") for m in gen_members}
     vz = tree["Vertex.Z"].array(library="np")
     fat_jets = tree["JetPUPPIAK8.Constituents"].array(library="np")
+    ak8 = {m: tree[f"JetPUPPIAK8.{m}"].array(library="np") for m in ("PT", "Eta", "Phi", "Mass")}
     events = []
     for i in range(tree.num_entries):
-        events.append(event_columns({m: pf[m][i] for m in pf}, vz[i],
-                                    {m: gen[m][i] for m in gen}, fat_jets[i]))
+        columns = event_columns({m: pf[m][i] for m in pf}, vz[i],
+                                {m: gen[m][i] for m in gen}, fat_jets[i])
+        columns.update(fat_jet_columns({m: ak8[m][i] for m in ak8}, fat_jets[i],
+                                       pf["fUniqueID"][i]))
+        events.append(columns)
     columns = {}
     for name in events[0]:
         values = [np.atleast_1d(np.asarray(e[name], dtype=np.float64)) for e in events]

@@ -10,12 +10,14 @@
 //!
 //! Where the source names the Delphes jet collections (`jets`, `fat_jets`), each candidate
 //! also gets the index of the stored jet that holds it (`part_label`, `part_fjlabel`), from the
-//! jets' `Constituents` references (`jet_labels`). The stored jets themselves are not read:
-//! the chain re-clusters its jets from the candidates.
+//! jets' `Constituents` references (`jet_labels`), and the stored jets come out as the
+//! ntupler writes them (`jet_*`, `fj_*`: `stored_jets`). The chain itself re-clusters its jets
+//! from the candidates.
 
 mod gen_parts;
 mod jet_labels;
 mod ntupler;
+mod stored_jets;
 
 use super::inputs::OnBadFile;
 use super::root_source::{RootSource, RootSourceParams};
@@ -50,12 +52,13 @@ pub struct DelphesSourceParams {
     #[serde(default)]
     pub process_index: Option<i32>,
     /// The Delphes jet collection whose constituents give `part_label`: the index of the jet
-    /// that holds each candidate, −1 for none (the ntupler's `jetBranch`, "JetPUPPI"). Without
-    /// it there is no `part_label` column.
+    /// that holds each candidate, −1 for none (the ntupler's `jetBranch`, "JetPUPPI"), and the
+    /// stored jets as `jet_pt`, `jet_eta`, `jet_phi`, `jet_energy`, `jet_mass`,
+    /// `jet_nparticles`, `jet_flavor`. Without it there are none of these columns.
     #[serde(default)]
     pub jets: Option<String>,
-    /// Likewise the fat-jet collection of `part_fjlabel` (the ntupler's `fatJetBranch`,
-    /// "JetPUPPIAK8").
+    /// Likewise the fat-jet collection of `part_fjlabel` and of `fj_pt`, `fj_eta`, `fj_phi`,
+    /// `fj_energy`, `fj_mass`, `fj_nparticles` (the ntupler's `fatJetBranch`, "JetPUPPIAK8").
     #[serde(default)]
     pub fat_jets: Option<String>,
     /// A file that cannot be opened or decoded: "fail" (the default) or "skip".

@@ -19,6 +19,8 @@ pub(super) const CANDIDATE_IDS: &str = "ParticleFlowCandidate.fUniqueID";
 pub(super) struct JetLabel {
     /// The output column (`part_label`, `part_fjlabel`).
     pub(super) column: &'static str,
+    /// The prefix of the collection's own columns (`jet`, `fj`: `stored_jets`).
+    pub(super) prefix: &'static str,
     /// The Delphes collection (`JetPUPPI`, `JetPUPPIAK8`).
     pub(super) collection: String,
 }
@@ -62,12 +64,17 @@ impl<'a> Constituents<'a> {
         })
     }
 
+    /// The unique ids each jet of event `row` holds, jet by jet.
+    pub(super) fn jets(&self, row: usize) -> impl Iterator<Item = &'a [u32]> + '_ {
+        let (first, end) = (self.jets[row] as usize, self.jets[row + 1] as usize);
+        (first..end).map(|jet| self.ids.event(jet))
+    }
+
     /// Unique id → the index of the last jet of event `row` that holds it.
     pub(super) fn owners(&self, row: usize) -> HashMap<u32, i32> {
-        let (first, end) = (self.jets[row] as usize, self.jets[row + 1] as usize);
         let mut owners = HashMap::new();
-        for (index, jet) in (first..end).enumerate() {
-            for &id in self.ids.event(jet) {
+        for (index, ids) in self.jets(row).enumerate() {
+            for &id in ids {
                 owners.insert(id, index as i32);
             }
         }
@@ -108,6 +115,7 @@ mod tests {
     fn label() -> JetLabel {
         JetLabel {
             column: "part_fjlabel",
+            prefix: "fj",
             collection: "Fat".into(),
         }
     }

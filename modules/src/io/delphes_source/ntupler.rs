@@ -23,6 +23,7 @@
 
 use super::gen_parts::{process_index, stored_particles};
 use super::jet_labels::{CANDIDATE_IDS, Constituents, JetLabel};
+use super::stored_jets::{self, StoredJets};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::{
@@ -34,6 +35,7 @@ use hh4b_framework::arrow::datatypes::{
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
+use std::collections::HashSet;
 use std::sync::Arc;
 
 /// The Delphes branches every conversion reads (with their names inside it).
@@ -155,10 +157,19 @@ impl Conversion {
         jets: Option<String>,
         fat_jets: Option<String>,
     ) -> Self {
-        let labels: Vec<JetLabel> = [("part_label", jets), ("part_fjlabel", fat_jets)]
-            .into_iter()
-            .filter_map(|(column, c)| c.map(|collection| JetLabel { column, collection }))
-            .collect();
+        let labels: Vec<JetLabel> = [
+            ("part_label", "jet", jets),
+            ("part_fjlabel", "fj", fat_jets),
+        ]
+        .into_iter()
+        .filter_map(|(column, prefix, c)| {
+            c.map(|collection| JetLabel {
+                column,
+                prefix,
+                collection,
+            })
+        })
+        .collect();
         let schema = schema(&labels);
         Conversion {
             process: process.into(),
@@ -174,6 +185,7 @@ impl Conversion {
         if !self.labels.is_empty() {
             branches.push(CANDIDATE_IDS.into());
             branches.extend(self.labels.iter().map(JetLabel::branch));
+            branches.extend(self.labels.iter().flat_map(stored_jets::branches));
         }
         branches
     }
@@ -202,6 +214,7 @@ fn schema(labels: &[JetLabel]) -> SchemaRef {
     fields.extend(GENPART_F32.iter().map(|n| list(n, DataType::Float32)));
     fields.push(list("genpart_pid", DataType::Int32));
     fields.push(list("gen_weight", DataType::Float32));
+    fields.extend(labels.iter().flat_map(stored_jets::fields));
     Arc::new(Schema::new(fields))
 }
 
@@ -278,16 +291,16 @@ fn try_map<const N: usize, T>(
 
 /// A 4-vector (px, py, pz, E) in f64.
 #[derive(Clone, Copy, Default)]
-struct P4 {
+pub(super) struct P4 {
     px: f64,
     py: f64,
     pz: f64,
-    e: f64,
+    pub(super) e: f64,
 }
 
 impl P4 {
     /// As `TLorentzVector::SetPtEtaPhiM`.
-    fn from_pt_eta_phi_m(pt: f64, eta: f64, phi: f64, m: f64) -> P4 {
+    pub(super) fn from_pt_eta_phi_m(pt: f64, eta: f64, phi: f64, m: f64) -> P4 {
         let (px, py, pz) = (pt * phi.cos(), pt * phi.sin(), pt * eta.sinh());
         let e = ((pt * eta.cosh()).powi(2) + m * m).sqrt();
         P4 { px, py, pz, e }
@@ -382,6 +395,11 @@ impl Conversion {
             true => None,
             false => Some(batch.jagged::<UInt32Type>(CANDIDATE_IDS)?),
         };
+        let mut stored = self
+            .labels
+            .iter()
+            .map(|l| StoredJets::of(&batch, l, rows))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut out = Columns::new(rows);
         let mut labels = builders::<Int32Type>(jets.len(), rows);
         let mut events = Vec::with_capacity(rows);
@@ -399,6 +417,10 @@ impl Conversion {
             let sums = particles(&inputs, row, &keep, &mut out);
             if let Some(ids) = &ids {
                 label_candidates(ids, &jets, row, &keep, &mut labels)?;
+                let candidates: HashSet<u32> = ids.event(row).iter().copied().collect();
+                for (s, constituents) in stored.iter_mut().zip(&jets) {
+                    s.push_event(row, constituents, &candidates)?;
+                }
             }
             let record = GenRecord::of(&inputs, row);
             let higgs = higgs_pair(&record);
@@ -432,6 +454,7 @@ impl Conversion {
         arrays.extend(out.genpart_f32.into_iter().map(JaggedBuilder::finish));
         arrays.push(out.genpart_pid.finish());
         arrays.push(gen_weight.finish());
+        arrays.extend(stored.into_iter().flat_map(StoredJets::finish));
         Ok(RecordBatch::try_new(self.schema(), arrays)?)
     }
 }

@@ -1,0 +1,255 @@
+//! The stored Delphes jets as the paper's ntupler writes them (`shared/reference/NTUPLER.md`
+//! §5, §6): every jet of the collection, in branch order, unselected, as `jet_*` (the
+//! `jets` collection, JetPUPPI) or `fj_*` (the `fat_jets` one, JetPUPPIAK8): pt, eta, phi and
+//! mass (the members), the energy of `SetPtEtaPhiM` of them, the number of constituents that
+//! are particle-flow candidates (stored as a float, as the ntupler does) and, for jets,
+//! `jet_flavor` (Delphes' `Flavor`, as an int).
+//!
+//! Not made: the ghost-matched `jet_hadronFlavor` / `jet_partonFlavor`, the taggers' scores
+//! (the chain runs SophonAK4 on the jets it clusters) and `fj_sdmass` / `fj_trmass` (Delphes
+//! stores the groomed jets as `TLorentzVector` members, which the reader does not decode).
+
+use super::jet_labels::{Constituents, JetLabel};
+use super::ntupler::P4;
+use hh4b_framework::ModuleError;
+use hh4b_framework::arrow::array::ArrayRef;
+use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type, Int32Type, UInt32Type};
+use hh4b_framework::batch::EventBatch;
+use hh4b_framework::column::list_of;
+use hh4b_framework::jagged::{Jagged, JaggedBuilder};
+use std::collections::HashSet;
+
+/// The Float32 columns of a collection, after its prefix (`jet_pt`, `fj_pt`, ...).
+const COLUMNS: [&str; 6] = ["pt", "eta", "phi", "energy", "mass", "nparticles"];
+/// The members read, in [`COLUMNS`]' order of the first four.
+const MEMBERS: [&str; 4] = ["PT", "Eta", "Phi", "Mass"];
+
+/// Whether the collection's jets get a flavour column (the ntupler's AK4 jets do).
+fn has_flavor(label: &JetLabel) -> bool {
+    label.prefix == "jet"
+}
+
+/// The Delphes branches read for `label`'s jets (besides its `Constituents`).
+pub(super) fn branches(label: &JetLabel) -> Vec<String> {
+    let members = MEMBERS.iter().chain(has_flavor(label).then_some(&"Flavor"));
+    members
+        .map(|m| format!("{}.{m}", label.collection))
+        .collect()
+}
+
+/// The columns of `label`'s jets.
+pub(super) fn fields(label: &JetLabel) -> Vec<Field> {
+    let list = |name: String, t| Field::new(name, list_of(t), false);
+    let p = label.prefix;
+    let mut fields: Vec<Field> = COLUMNS
+        .iter()
+        .map(|c| list(format!("{p}_{c}"), DataType::Float32))
+        .collect();
+    if has_flavor(label) {
+        fields.push(list(format!("{p}_flavor"), DataType::Int32));
+    }
+    fields
+}
+
+/// One collection's jets in a batch, and the columns being filled.
+pub(super) struct StoredJets<'a> {
+    members: [Jagged<'a, f32>; 4],
+    flavor: Option<Jagged<'a, u32>>,
+    columns: [JaggedBuilder<Float32Type>; 6],
+    flavors: JaggedBuilder<Int32Type>,
+    name: &'a str,
+}
+
+impl<'a> StoredJets<'a> {
+    /// The jets of `label`'s collection in `batch`, for `rows` events.
+    pub(super) fn of(
+        batch: &'a EventBatch,
+        label: &'a JetLabel,
+        rows: usize,
+    ) -> Result<Self, ModuleError> {
+        let member = |m: &str| batch.jagged::<Float32Type>(&format!("{}.{m}", label.collection));
+        let [pt, eta, phi, mass] = MEMBERS.map(member);
+        let flavor = match has_flavor(label) {
+            true => Some(batch.jagged::<UInt32Type>(&format!("{}.Flavor", label.collection))?),
+            false => None,
+        };
+        Ok(StoredJets {
+            members: [pt?, eta?, phi?, mass?],
+            flavor,
+            columns: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
+            flavors: JaggedBuilder::with_capacity(rows, 0),
+            name: &label.collection,
+        })
+    }
+
+    /// Event `row`'s jets; `constituents` are the collection's, `candidates` the unique ids
+    /// of all the event's particle-flow candidates.
+    pub(super) fn push_event(
+        &mut self,
+        row: usize,
+        constituents: &Constituents,
+        candidates: &HashSet<u32>,
+    ) -> Result<(), ModuleError> {
+        let [pt, eta, phi, mass] = self.members.each_ref().map(|m| m.event(row));
+        let jets: Vec<&[u32]> = constituents.jets(row).collect();
+        let flavor = self.flavor.as_ref().map(|f| f.event(row));
+        let lengths = [eta.len(), phi.len(), mass.len(), jets.len()];
+        let flavors_fit = flavor.is_none_or(|f| f.len() == pt.len());
+        if lengths.iter().any(|&n| n != pt.len()) || !flavors_fit {
+            return Err(ModuleError::event(
+                row,
+                format!(
+                    "the {} members differ in length (a corrupt file?)",
+                    self.name
+                ),
+            ));
+        }
+        for (j, ids) in jets.iter().enumerate() {
+            let (pt, eta, phi, mass) = (pt[j], eta[j], phi[j], mass[j]);
+            let p4 = P4::from_pt_eta_phi_m(pt.into(), eta.into(), phi.into(), mass.into());
+            let nparticles = ids.iter().filter(|id| candidates.contains(id)).count();
+            let values = [pt, eta, phi, p4.e as f32, mass, nparticles as f32];
+            for (column, v) in self.columns.iter_mut().zip(values) {
+                column.push(v);
+            }
+        }
+        self.columns.iter_mut().for_each(JaggedBuilder::end_event);
+        if let Some(flavor) = flavor {
+            // Delphes' UInt_t, written by the ntupler as an int (NTUPLER.md quirk 6).
+            flavor.iter().for_each(|&f| self.flavors.push(f as i32));
+            self.flavors.end_event();
+        }
+        Ok(())
+    }
+
+    /// The finished columns, in [`fields`]' order.
+    pub(super) fn finish(self) -> Vec<ArrayRef> {
+        let mut arrays: Vec<ArrayRef> = self
+            .columns
+            .into_iter()
+            .map(JaggedBuilder::finish)
+            .collect();
+        if self.flavor.is_some() {
+            arrays.push(self.flavors.finish());
+        }
+        arrays
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hh4b_framework::arrow::array::{
+        Array, AsArray, Float32Array, ListArray, RecordBatch, UInt32Array,
+    };
+    use hh4b_framework::arrow::buffer::OffsetBuffer;
+    use hh4b_framework::arrow::datatypes::{Float32Type, Schema};
+    use std::sync::Arc;
+
+    fn label() -> JetLabel {
+        JetLabel {
+            column: "part_label",
+            prefix: "jet",
+            collection: "J".into(),
+        }
+    }
+
+    /// One event of two jets (pt 40 and 30 GeV; flavours 5 and 0; constituents 1, 2, 9 and
+    /// 3), or with `short_flavor` one flavour for the two.
+    fn batch(short_flavor: bool) -> RecordBatch {
+        let floats = |v: &[f32]| {
+            ListArray::new(
+                Arc::new(Field::new("item", DataType::Float32, false)),
+                OffsetBuffer::from_lengths([v.len()]),
+                Arc::new(Float32Array::from(v.to_vec())),
+                None,
+            )
+        };
+        let flavors: &[u32] = if short_flavor { &[5] } else { &[5, 0] };
+        let flavor = ListArray::new(
+            Arc::new(Field::new("item", DataType::UInt32, false)),
+            OffsetBuffer::from_lengths([flavors.len()]),
+            Arc::new(UInt32Array::from(flavors.to_vec())),
+            None,
+        );
+        let ids = ListArray::new(
+            Arc::new(Field::new("item", DataType::UInt32, false)),
+            OffsetBuffer::from_lengths([3, 1]),
+            Arc::new(UInt32Array::from(vec![1, 2, 9, 3])),
+            None,
+        );
+        let constituents = ListArray::new(
+            Arc::new(Field::new("item", ids.data_type().clone(), false)),
+            OffsetBuffer::from_lengths([2]),
+            Arc::new(ids),
+            None,
+        );
+        let columns: Vec<(&str, ListArray)> = vec![
+            ("J.PT", floats(&[40.0, 30.0])),
+            ("J.Eta", floats(&[0.0, 1.0])),
+            ("J.Phi", floats(&[0.5, -0.5])),
+            ("J.Mass", floats(&[3.0, 4.0])),
+            ("J.Flavor", flavor),
+            ("J.Constituents", constituents),
+        ];
+        let fields: Vec<Field> = columns
+            .iter()
+            .map(|(n, a)| Field::new(*n, a.data_type().clone(), false))
+            .collect();
+        let arrays = columns
+            .into_iter()
+            .map(|(_, a)| Arc::new(a) as ArrayRef)
+            .collect();
+        RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).unwrap()
+    }
+
+    #[test]
+    fn jets_get_their_energy_their_candidates_and_their_flavour() {
+        let batch = EventBatch::from_record_batch(&batch(false));
+        let label = label();
+        let constituents = Constituents::of(&batch, &label).unwrap();
+        let mut jets = StoredJets::of(&batch, &label, 1).unwrap();
+        // Id 9 is not a particle-flow candidate of the event.
+        jets.push_event(0, &constituents, &HashSet::from([1, 2, 3]))
+            .unwrap();
+        let arrays = jets.finish();
+        let names: Vec<String> = fields(&label).iter().map(|f| f.name().clone()).collect();
+        assert_eq!(
+            names,
+            [
+                "jet_pt",
+                "jet_eta",
+                "jet_phi",
+                "jet_energy",
+                "jet_mass",
+                "jet_nparticles",
+                "jet_flavor"
+            ]
+        );
+        let values = |k: usize| -> Vec<f32> {
+            let list = arrays[k].as_list::<i32>();
+            list.value(0)
+                .as_primitive::<Float32Type>()
+                .values()
+                .to_vec()
+        };
+        let energy_2 = ((30f64 * 1f64.cosh()).powi(2) + 16.0).sqrt() as f32;
+        assert_eq!(values(3), [(1600f64 + 9.0).sqrt() as f32, energy_2]);
+        assert_eq!(values(5), [2.0, 1.0]);
+        let flavor = arrays[6].as_list::<i32>().value(0);
+        assert_eq!(flavor.as_primitive::<Int32Type>().values(), &[5, 0]);
+    }
+
+    #[test]
+    fn members_of_different_lengths_are_an_error_naming_the_collection() {
+        let batch = EventBatch::from_record_batch(&batch(true));
+        let label = label();
+        let constituents = Constituents::of(&batch, &label).unwrap();
+        let mut jets = StoredJets::of(&batch, &label, 1).unwrap();
+        let err = jets
+            .push_event(0, &constituents, &HashSet::new())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("the J members differ in length"), "{err}");
+    }
+}
