@@ -398,7 +398,12 @@ fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
         refs.contains("TRefArray[]") && refs.contains("List<List<UInt32>>"),
         "{refs}"
     );
-    assert!(row("JetPUPPIAK8.SoftDroppedP4[5]").contains("TLorentzVector[5]"));
+    let groomed = row("JetPUPPIAK8.SoftDroppedP4[5]");
+    assert!(
+        groomed.contains("TLorentzVector[5]") && groomed.contains("List<List<Float64>>"),
+        "{groomed}"
+    );
+    assert!(row("JetPUPPIAK8.Tau[5]").contains("not read"));
     assert!(t.contains("event 0:"), "{t}");
 }
 
@@ -412,7 +417,7 @@ fn an_unsupported_delphes_member_fails_validation_naming_branch_and_type() {
         format!(
             "[process]\nname = \"refs\"\n\n\
              [source]\ntype = \"RootSource\"\nfiles = [{file:?}]\ntree = \"Delphes\"\n\
-             columns = [\"Vertex.Z\", \"JetPUPPIAK8.SoftDroppedP4[5]\"]\n\n\
+             columns = [\"Vertex.Z\", \"JetPUPPIAK8.Tau[5]\"]\n\n\
              [modules.z]\ntype = \"ColumnSummary\"\ncolumns = [\"Vertex.Z\"]\n\n\
              [endpaths]\nsummary = [\"z\"]\n"
         ),
@@ -422,8 +427,7 @@ fn an_unsupported_delphes_member_fails_validation_naming_branch_and_type() {
     let t = text(&o);
     assert!(!o.status.success(), "{t}");
     assert!(
-        t.contains("branch 'JetPUPPIAK8.SoftDroppedP4[5]'")
-            && t.contains("'TLorentzVector[5]' is not supported"),
+        t.contains("branch 'JetPUPPIAK8.Tau[5]'") && t.contains("'float[5]' is a fixed array"),
         "{t}"
     );
 }

@@ -13,7 +13,8 @@ candidates' sum, the sums, the truth Higgs pair, the b hadrons, the stored heavy
 tops (genpart_*) and the process_index counted from them, part_fjlabel (the stored AK8 jet
 whose Constituents refer to each candidate, matched by unique id; the last one wins) and the
 stored AK8 jets (section 6: fj_pt/eta/phi/mass, fj_energy from SetPtEtaPhiM, fj_nparticles
-counting the constituents that are candidates of the event). For each column: every
+counting the constituents that are candidates of the event, fj_sdmass / fj_trmass as
+TLorentzVector::M of SoftDroppedP4[0] / TrimmedP4[0]). For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -125,10 +126,18 @@ def jet_labels(candidate_ids, jets):
     return np.array([owner.get(int(u), -1) for u in candidate_ids])
 
 
+def groomed_mass(vectors):
+    v = vectors[0]
+    m2 = v["fE"] ** 2 - (v["fP"]["fX"] ** 2 + v["fP"]["fY"] ** 2 + v["fP"]["fZ"] ** 2)
+    return -np.sqrt(-m2) if m2 < 0 else np.sqrt(m2)
+
+
 def fat_jet_columns(ak8, fat_jets, candidate_ids):
     pt, eta, phi, mass = (ak8[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     known = {int(u) for u in candidate_ids}
     return {
+        "fj_sdmass": np.array([groomed_mass(j) for j in ak8["SoftDroppedP4[5]"]]),
+        "fj_trmass": np.array([groomed_mass(j) for j in ak8["TrimmedP4[5]"]]),
         "fj_pt": pt, "fj_eta": eta, "fj_phi": phi, "fj_mass": mass,
         "fj_energy": np.sqrt((pt * np.cosh(eta)) ** 2 + mass ** 2),
         "fj_nparticles": np.array([sum(int(u) in known for u in refs) for refs in fat_jets],
@@ -209,6 +218,8 @@ def main(path, out_path):
     vz = tree["Vertex.Z"].array(library="np")
     fat_jets = tree["JetPUPPIAK8.Constituents"].array(library="np")
     ak8 = {m: tree[f"JetPUPPIAK8.{m}"].array(library="np") for m in ("PT", "Eta", "Phi", "Mass")}
+    for m in ("SoftDroppedP4[5]", "TrimmedP4[5]"):
+        ak8[m] = tree[f"JetPUPPIAK8.{m}"].array(library="ak").to_list()
     events = []
     for i in range(tree.num_entries):
         columns = event_columns({m: pf[m][i] for m in pf}, vz[i],

@@ -37,6 +37,17 @@ FIRST = 8
 # the unique ids, and the ids of event 0's first object. Vertex.Constituents spans 4 baskets.
 REF_ARRAYS = ["ParticleFlowCandidate.Particles", "JetPUPPIAK8.Constituents",
               "GenJetAK8.Particles", "Vertex.Constituents"]
+# TLorentzVector members: arrays of five per jet (the groomed jets and their subjets) and one.
+LORENTZ = ["JetPUPPIAK8.SoftDroppedP4[5]", "JetPUPPIAK8.TrimmedP4[5]",
+           "GenJetAK8.SoftDroppedJet"]
+
+
+def components(vectors):
+    """x, y, z, t of each TLorentzVector of an object (one vector or an array of them), from
+    awkward's lists of records."""
+    vectors = [vectors] if isinstance(vectors, dict) else vectors
+    return [float(c) for v in vectors
+            for c in (v["fP"]["fX"], v["fP"]["fY"], v["fP"]["fZ"], v["fE"])]
 
 
 def describe(values):
@@ -72,6 +83,22 @@ def main(path, out):
             "references": [sum(len(o) for o in e) for e in refs],
             "id_sums": [int(sum(int(i) for o in e for i in o)) for e in refs],
             "first": [int(i) for i in refs[0][0]] if len(refs[0]) else [],
+        }
+    expected["lorentz_vectors"] = {}
+    for name in LORENTZ:
+        events = tree[name].array(library="ak").to_list()
+        objects = [[components(o) for o in e] for e in events]
+        sums = []
+        for e in objects:
+            total = 0.0
+            for o in e:
+                for c in o:
+                    total += c
+            sums.append(total)
+        expected["lorentz_vectors"][name] = {
+            "objects": [len(e) for e in objects],
+            "sums": sums,
+            "first": objects[0][0] if objects[0] else [],
         }
     with open(out, "w") as f:
         json.dump(expected, f, indent=1)

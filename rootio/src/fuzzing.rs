@@ -13,7 +13,8 @@ use std::path::Path;
 
 /// The metadata parsers on one fuzz input: a key length (2 bytes, big-endian), then the
 /// payload of a `TTree` or `StreamerInfo` key. Parsed as both, and as the entry of a
-/// `TRefArray` member; any result is a pass, a panic or a hang is a finding.
+/// `TRefArray` member and of a `TLorentzVector` one; any result is a pass, a panic or a hang
+/// is a finding.
 pub fn parse_metadata(input: &[u8]) {
     let Some((key_len, payload)) = input.split_first_chunk::<2>() else {
         return;
@@ -22,6 +23,7 @@ pub fn parse_metadata(input: &[u8]) {
     let _ = crate::meta::read_tree(payload, key_len);
     let _ = crate::meta::read_member_types(payload, key_len);
     let _ = crate::ref_array::read_ref_arrays(payload, |_| Ok(()));
+    let _ = crate::lorentz::read_lorentz_vectors(payload, |_| ());
 }
 
 /// Seeds for [`parse_metadata`]: each `TTree` and `StreamerInfo` key of the file at `path`,

@@ -8,10 +8,11 @@
 //! | `vector<float>`, `std::vector<int>` | entry offsets; a 10-byte header per entry | `List<T>` |
 //! | a number member of a split `TClonesArray` or STL collection (`Coll.PT`) | entry offsets | `List<T>` |
 //! | a `TRefArray` member of one (`Jet.Constituents`), shown as `TRefArray[]` | entry offsets; one array per object | `List<List<UInt32>>`: each object's unique ids |
+//! | a `TLorentzVector` member of one, or an array of them (`Jet.SoftDroppedP4[5]`) | entry offsets; the vectors serialized one after another | `List<List<Float64>>`: per object, x, y, z, t of each vector |
 //!
 //! [`describe`] finds a branch's type and layout from its metadata; anything else (objects,
-//! `TLorentzVector`, arrays inside a collection's objects, leaf lists) gets the reason it is
-//! not read, naming its type.
+//! arrays of numbers inside a collection's objects, leaf lists) gets the reason it is not
+//! read, naming its type.
 
 use crate::meta::{BranchMeta, MemberTypes};
 use arrow::datatypes::{DataType, Field};
@@ -60,6 +61,10 @@ pub enum Shape {
     /// A `TRefArray` member of a split collection: entry offsets, and each entry holds one
     /// serialized `TRefArray` per object (`ref_array`); the values are the unique ids.
     RefArrays,
+    /// A `TLorentzVector` member of a split collection (1 per object) or a fixed array of them
+    /// (`[5]`: 5): entry offsets, and each entry holds the vectors serialized one after another
+    /// (`lorentz`); the values are each object's x, y, z, t, vector after vector.
+    LorentzVectors(usize),
 }
 
 /// A branch's element type and layout.
@@ -227,7 +232,7 @@ impl Layout {
         let list = |t: DataType| DataType::List(Arc::new(Field::new("item", t, false)));
         match self.shape {
             Shape::Scalar => self.element.data_type(),
-            Shape::RefArrays => list(list(self.element.data_type())),
+            Shape::RefArrays | Shape::LorentzVectors(_) => list(list(self.element.data_type())),
             _ => list(self.element.data_type()),
         }
     }
@@ -360,6 +365,9 @@ fn describe_member(
         return (format!("{}[]", element.cpp_name()), Ok(layout));
     }
     let t = member_type(b, class, code, members);
+    if let Some(layout) = lorentz_vectors(code, &t) {
+        return (t, Ok(layout));
+    }
     if code == OBJECT && t == "TRefArray" {
         let layout = Layout {
             element: Element::U32,
@@ -380,6 +388,25 @@ fn describe_member(
         None => format!("member type '{t}' is not supported (members that are numbers are)"),
     };
     (t, Err(why))
+}
+
+/// The layout of a `TLorentzVector` member (`kObject`) or of a fixed array of them (`kObject`
+/// + 20, type `TLorentzVector[N]`).
+fn lorentz_vectors(code: i32, t: &str) -> Option<Layout> {
+    let count = match t.strip_prefix("TLorentzVector")? {
+        "" if code == OBJECT => 1,
+        dims if code == OBJECT + ARRAY_OFFSET => dims
+            .strip_prefix('[')?
+            .strip_suffix(']')?
+            .parse()
+            .ok()
+            .filter(|&n| n > 0)?,
+        _ => return None,
+    };
+    Some(Layout {
+        element: Element::F64,
+        shape: Shape::LorentzVectors(count),
+    })
 }
 
 /// The C++ type of the member a branch holds, from the streamer info (`TRefArray`,

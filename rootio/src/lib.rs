@@ -13,7 +13,8 @@
 //! write) become `List` columns, and so do the number members of a split `TClonesArray` or
 //! STL collection (Delphes' `ParticleFlowCandidate.PT`, counted by `ParticleFlowCandidate_size`);
 //! a `TRefArray` member (`Jet.Constituents`) becomes a list per object of the unique ids it
-//! refers to.
+//! refers to, and a `TLorentzVector` member (`Jet.SoftDroppedP4[5]`) a list per object of
+//! the vectors' x, y, z, t.
 //! Baskets compressed with zlib, LZMA, LZ4 or ZSTD are read; every error names the file and,
 //! where there is one, the branch.
 //!
@@ -29,6 +30,7 @@ pub mod error;
 #[cfg(feature = "fuzzing")]
 pub mod fuzzing;
 pub mod layout;
+mod lorentz;
 mod meta;
 mod read;
 mod records;

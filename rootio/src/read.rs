@@ -7,6 +7,7 @@
 use crate::basket::{self, Basket};
 use crate::error::{Result, RootError};
 use crate::layout::{Element, Layout, Shape};
+use crate::lorentz::read_lorentz_vectors;
 use crate::ref_array::read_ref_arrays;
 use crate::tree::{BranchInfo, RootTree};
 use arrow::array::{
@@ -66,7 +67,8 @@ impl RootTree {
         let mut g = Gathered {
             raw: Vec::new(),
             offsets: list.then(|| vec![0]),
-            inner: (layout.shape == Shape::RefArrays).then(|| vec![0]),
+            inner: matches!(layout.shape, Shape::RefArrays | Shape::LorentzVectors(_))
+                .then(|| vec![0]),
         };
         let first = b
             .baskets
@@ -106,7 +108,7 @@ fn gather(
         Shape::Scalar => (Some(size), 0),
         // A dimension from the leaf's title: any number a damaged file writes there.
         Shape::Fixed(n) => (Some(size.saturating_mul(n)), 0),
-        Shape::Counted | Shape::RefArrays => (None, 0),
+        Shape::Counted | Shape::RefArrays | Shape::LorentzVectors(_) => (None, 0),
         Shape::Vector => (None, VECTOR_HEADER),
     };
     if let Some(per) = per_entry {
@@ -135,6 +137,23 @@ fn gather(
         .ok_or("internal: a list column without offsets")?;
     for i in range {
         let entry = &basket.data[starts[i]..starts[i + 1]];
+        if let (Some(inner), Shape::LorentzVectors(per_object)) = (g.inner.as_mut(), layout.shape) {
+            let raw = &mut g.raw;
+            let vectors = read_lorentz_vectors(entry, |xyzt| {
+                xyzt.iter().for_each(|v| raw.extend_from_slice(v));
+            })
+            .map_err(|m| format!("entry {i}: {m}"))?;
+            if vectors % per_object != 0 {
+                return Err(format!(
+                    "entry {i}: {vectors} vectors, not a whole number of objects of {per_object}"
+                ));
+            }
+            for _ in 0..vectors / per_object {
+                push_count(inner, 4 * per_object)?;
+            }
+            push_count(offsets, vectors / per_object)?;
+            continue;
+        }
         if let Some(inner) = g.inner.as_mut() {
             let raw = &mut g.raw;
             let arrays = read_ref_arrays(entry, |ids| {

@@ -3,6 +3,7 @@
 use crate::{RootError, RootTree};
 use arrow::array::{Array, AsArray, ListArray, RecordBatch};
 use arrow::compute::concat_batches;
+use arrow::datatypes::Float64Type;
 use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
@@ -293,20 +294,21 @@ fn delphes_members_have_types_and_unsupported_ones_say_why() {
         branch("ParticleFlowCandidate.Particles").type_name,
         "TRefArray[]"
     );
-    let (t, why) = unsupported("JetPUPPIAK8.SoftDroppedP4[5]");
-    assert_eq!(t, "TLorentzVector[5]");
-    assert!(why.contains("not supported"), "{why}");
+    assert_eq!(
+        branch("JetPUPPIAK8.SoftDroppedP4[5]").type_name,
+        "TLorentzVector[5]"
+    );
     let (_, why) = unsupported("Particle.fBits");
     assert!(why.contains("process id"), "{why}");
     let (t, why) = unsupported("JetPUPPIAK8.Tau[5]");
     assert_eq!(t, "float[5]");
     assert!(why.contains("2-D array"), "{why}");
     let e = message(
-        tree.schema(&[tree.branch_index("JetPUPPIAK8.SoftDroppedP4[5]").unwrap()])
+        tree.schema(&[tree.branch_index("JetPUPPIAK8.Tau[5]").unwrap()])
             .unwrap_err(),
     );
     assert!(
-        e.contains("branch 'JetPUPPIAK8.SoftDroppedP4[5]'") && e.contains("TLorentzVector"),
+        e.contains("branch 'JetPUPPIAK8.Tau[5]'") && e.contains("float[5]"),
         "{e}"
     );
 }
@@ -411,4 +413,69 @@ fn damaged_tree_metadata_is_an_error_not_a_panic() {
         errors > payload.len() / 193,
         "cut payloads are all errors: {errors}"
     );
+}
+
+/// `TLorentzVector` members (arrays of five per jet, and one) read as uproot reads them: the
+/// objects per event, the sum of their components in order, and the first object's.
+#[test]
+fn delphes_lorentz_vectors_equal_uproots() {
+    let text = std::fs::read_to_string(data("delphes_reference.json")).unwrap();
+    let expected: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let tree = RootTree::open(delphes(), "Delphes").unwrap();
+    let floats = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    // Equal but for the last bit, which serde_json's default float parsing may round off.
+    let same = |got: &[f64], want: &[f64]| {
+        got.len() == want.len()
+            && got
+                .iter()
+                .zip(want)
+                .all(|(g, w)| (g - w).abs() <= 1e-15 * w.abs().max(1.0))
+    };
+    let vectors = expected["lorentz_vectors"].as_object().unwrap();
+    assert_eq!(vectors.len(), 3);
+    for (name, want) in vectors {
+        let column = [tree.branch_index(name).unwrap()];
+        let batch = tree.read(&column, 0, tree.entries() as usize).unwrap();
+        let events = batch.column(0).as_list::<i32>();
+        let (mut objects, mut sums) = (vec![], vec![]);
+        for e in 0..events.len() {
+            let event = events.value(e);
+            let event = event.as_list::<i32>();
+            let per_object = if name.ends_with("[5]") { 20 } else { 4 };
+            let values: Vec<f64> = (0..event.len())
+                .flat_map(|o| {
+                    let object = event.value(o);
+                    assert_eq!(object.len(), per_object, "{name}: event {e}");
+                    object.as_primitive::<Float64Type>().values().to_vec()
+                })
+                .collect();
+            objects.push(event.len() as f64);
+            sums.push(values.iter().sum::<f64>());
+            if e == 0 {
+                let first = event.value(0);
+                let first = first.as_primitive::<Float64Type>().values().to_vec();
+                let want = floats(&want["first"]);
+                assert!(
+                    same(&first, &want),
+                    "{name}: event 0's first object {first:?}"
+                );
+            }
+        }
+        assert_eq!(
+            objects,
+            floats(&want["objects"]),
+            "{name}: objects per event"
+        );
+        let want = floats(&want["sums"]);
+        assert!(
+            same(&sums, &want),
+            "{name}: sums {sums:?}, uproot's {want:?}"
+        );
+    }
 }

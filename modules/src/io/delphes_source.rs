@@ -58,7 +58,8 @@ pub struct DelphesSourceParams {
     #[serde(default)]
     pub jets: Option<String>,
     /// Likewise the fat-jet collection of `part_fjlabel` and of `fj_pt`, `fj_eta`, `fj_phi`,
-    /// `fj_energy`, `fj_mass`, `fj_nparticles` (the ntupler's `fatJetBranch`, "JetPUPPIAK8").
+    /// `fj_energy`, `fj_mass`, `fj_nparticles`, `fj_sdmass`, `fj_trmass` (the ntupler's
+    /// `fatJetBranch`, "JetPUPPIAK8").
     #[serde(default)]
     pub fat_jets: Option<String>,
     /// A file that cannot be opened or decoded: "fail" (the default) or "skip".

@@ -2,18 +2,21 @@
 //! §5, §6): every jet of the collection, in branch order, unselected, as `jet_*` (the
 //! `jets` collection, JetPUPPI) or `fj_*` (the `fat_jets` one, JetPUPPIAK8): pt, eta, phi and
 //! mass (the members), the energy of `SetPtEtaPhiM` of them, the number of constituents that
-//! are particle-flow candidates (stored as a float, as the ntupler does) and, for jets,
-//! `jet_flavor` (Delphes' `Flavor`, as an int).
+//! are particle-flow candidates (stored as a float, as the ntupler does), for jets
+//! `jet_flavor` (Delphes' `Flavor`, as an int), and for fat jets the soft-drop and trimmed
+//! masses `fj_sdmass` / `fj_trmass` (`TLorentzVector::M` of the first of the jet's
+//! `SoftDroppedP4[5]` / `TrimmedP4[5]`: the groomed jet; the others are its subjets).
 //!
-//! Not made: the ghost-matched `jet_hadronFlavor` / `jet_partonFlavor`, the taggers' scores
-//! (the chain runs SophonAK4 on the jets it clusters) and `fj_sdmass` / `fj_trmass` (Delphes
-//! stores the groomed jets as `TLorentzVector` members, which the reader does not decode).
+//! Not made: the ghost-matched `jet_hadronFlavor` / `jet_partonFlavor` and the taggers'
+//! scores (the chain runs SophonAK4 on the jets it clusters).
 
 use super::jet_labels::{Constituents, JetLabel};
 use super::ntupler::P4;
 use hh4b_framework::ModuleError;
-use hh4b_framework::arrow::array::ArrayRef;
-use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type, Int32Type, UInt32Type};
+use hh4b_framework::arrow::array::{Array, ArrayRef, AsArray};
+use hh4b_framework::arrow::datatypes::{
+    DataType, Field, Float32Type, Float64Type, Int32Type, UInt32Type,
+};
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
@@ -29,10 +32,23 @@ fn has_flavor(label: &JetLabel) -> bool {
     label.prefix == "jet"
 }
 
+/// The groomed jets' members of a fat-jet collection, and their mass columns.
+const GROOMED: [(&str, &str); 2] = [("SoftDroppedP4[5]", "sdmass"), ("TrimmedP4[5]", "trmass")];
+
+/// Whether the collection's jets get groomed masses (the ntupler's fat jets do).
+fn has_groomed(label: &JetLabel) -> bool {
+    label.prefix == "fj"
+}
+
 /// The Delphes branches read for `label`'s jets (besides its `Constituents`).
 pub(super) fn branches(label: &JetLabel) -> Vec<String> {
+    let groomed = GROOMED
+        .iter()
+        .map(|(m, _)| m)
+        .filter(|_| has_groomed(label));
     let members = MEMBERS.iter().chain(has_flavor(label).then_some(&"Flavor"));
     members
+        .chain(groomed)
         .map(|m| format!("{}.{m}", label.collection))
         .collect()
 }
@@ -48,6 +64,9 @@ pub(super) fn fields(label: &JetLabel) -> Vec<Field> {
     if has_flavor(label) {
         fields.push(list(format!("{p}_flavor"), DataType::Int32));
     }
+    if has_groomed(label) {
+        fields.extend(GROOMED.map(|(_, c)| list(format!("{p}_{c}"), DataType::Float32)));
+    }
     fields
 }
 
@@ -55,8 +74,11 @@ pub(super) fn fields(label: &JetLabel) -> Vec<Field> {
 pub(super) struct StoredJets<'a> {
     members: [Jagged<'a, f32>; 4],
     flavor: Option<Jagged<'a, u32>>,
+    /// Per event, per jet, the components of its groomed jets (x, y, z, t of each).
+    groomed: Option<[Groomed<'a>; 2]>,
     columns: [JaggedBuilder<Float32Type>; 6],
     flavors: JaggedBuilder<Int32Type>,
+    masses: [JaggedBuilder<Float32Type>; 2],
     name: &'a str,
 }
 
@@ -73,11 +95,21 @@ impl<'a> StoredJets<'a> {
             true => Some(batch.jagged::<UInt32Type>(&format!("{}.Flavor", label.collection))?),
             false => None,
         };
+        let groomed = match has_groomed(label) {
+            true => {
+                let [sd, tr] =
+                    GROOMED.map(|(m, _)| Groomed::of(batch, format!("{}.{m}", label.collection)));
+                Some([sd?, tr?])
+            }
+            false => None,
+        };
         Ok(StoredJets {
             members: [pt?, eta?, phi?, mass?],
             flavor,
+            groomed,
             columns: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             flavors: JaggedBuilder::with_capacity(rows, 0),
+            masses: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             name: &label.collection,
         })
     }
@@ -119,6 +151,9 @@ impl<'a> StoredJets<'a> {
             flavor.iter().for_each(|&f| self.flavors.push(f as i32));
             self.flavors.end_event();
         }
+        for (groomed, masses) in self.groomed.iter().flatten().zip(&mut self.masses) {
+            groomed.push_masses(row, pt.len(), masses)?;
+        }
         Ok(())
     }
 
@@ -132,7 +167,77 @@ impl<'a> StoredJets<'a> {
         if self.flavor.is_some() {
             arrays.push(self.flavors.finish());
         }
+        if self.groomed.is_some() {
+            arrays.extend(self.masses.map(JaggedBuilder::finish));
+        }
         arrays
+    }
+}
+
+/// A `TLorentzVector[5]` member of a collection (`List<List<Float64>>`: per event, per jet,
+/// x, y, z, t of each vector).
+struct Groomed<'a> {
+    name: String,
+    /// Jet offsets per event (events + 1).
+    jets: &'a [i32],
+    /// Each jet's components (the collection's jets of all events, one after another).
+    components: Jagged<'a, f64>,
+}
+
+impl<'a> Groomed<'a> {
+    fn of(batch: &'a EventBatch, name: String) -> Result<Self, ModuleError> {
+        let wrong = || {
+            ModuleError::batch(format!(
+                "column '{name}' is not a TLorentzVector member (List<List<Float64>>)"
+            ))
+        };
+        let events = batch
+            .column(&name)?
+            .as_list_opt::<i32>()
+            .ok_or_else(wrong)?;
+        if events.null_count() > 0 {
+            return Err(wrong());
+        }
+        let components = Jagged::new::<Float64Type>(&name, events.values().as_ref())?;
+        Ok(Groomed {
+            name,
+            jets: events.value_offsets(),
+            components,
+        })
+    }
+
+    /// The masses of the first vector of each of event `row`'s `jets` jets, as
+    /// `TLorentzVector::M` (negative for a spacelike vector).
+    fn push_masses(
+        &self,
+        row: usize,
+        jets: usize,
+        masses: &mut JaggedBuilder<Float32Type>,
+    ) -> Result<(), ModuleError> {
+        let (first, end) = (self.jets[row] as usize, self.jets[row + 1] as usize);
+        if end - first != jets {
+            return Err(ModuleError::event(
+                row,
+                format!(
+                    "{} has {} jets, not {jets} (a corrupt file?)",
+                    self.name,
+                    end - first
+                ),
+            ));
+        }
+        for jet in first..end {
+            let Some(&[x, y, z, t]) = self.components.event(jet).first_chunk::<4>() else {
+                return Err(ModuleError::event(
+                    row,
+                    format!("{}: a jet without its groomed vectors", self.name),
+                ));
+            };
+            let m2 = t * t - (x * x + y * y + z * z);
+            let m = if m2 < 0.0 { -(-m2).sqrt() } else { m2.sqrt() };
+            masses.push(m as f32);
+        }
+        masses.end_event();
+        Ok(())
     }
 }
 
