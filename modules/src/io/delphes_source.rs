@@ -17,6 +17,7 @@
 mod gen_parts;
 mod jet_labels;
 mod ntupler;
+mod per_object;
 mod stored_jets;
 
 use super::inputs::OnBadFile;

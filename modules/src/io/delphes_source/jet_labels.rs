@@ -4,11 +4,10 @@
 //! last such jet when several do, and −1 when none does. A reference is matched by the
 //! candidate's unique id (`ParticleFlowCandidate.fUniqueID`), which is what a `TRef` stores.
 
+use super::per_object::PerObject;
 use hh4b_framework::ModuleError;
-use hh4b_framework::arrow::array::{Array, AsArray};
 use hh4b_framework::arrow::datatypes::UInt32Type;
 use hh4b_framework::batch::EventBatch;
-use hh4b_framework::jagged::Jagged;
 use std::collections::HashMap;
 
 /// The branch of the candidates' unique ids.
@@ -34,40 +33,22 @@ impl JetLabel {
 
 /// One collection's constituents in a batch: per event, its jets; per jet, the unique ids of
 /// what it holds.
-pub(super) struct Constituents<'a> {
-    /// Jet offsets per event (events + 1).
-    jets: &'a [i32],
-    /// Each jet's ids (the collection's jets of all events, one after another).
-    ids: Jagged<'a, u32>,
-}
+pub(super) struct Constituents<'a>(PerObject<'a, u32>);
 
 impl<'a> Constituents<'a> {
     /// The constituents of `label`'s collection in `batch`.
     pub(super) fn of(batch: &'a EventBatch, label: &JetLabel) -> Result<Self, ModuleError> {
-        let name = label.branch();
-        let wrong = || {
-            ModuleError::batch(format!(
-                "column '{name}' is not a TRefArray member (List<List<UInt32>>)"
-            ))
-        };
-        let events = batch
-            .column(&name)?
-            .as_list_opt::<i32>()
-            .ok_or_else(wrong)?;
-        if events.null_count() > 0 {
-            return Err(wrong());
-        }
-        let ids = Jagged::new::<UInt32Type>(&name, events.values().as_ref())?;
-        Ok(Constituents {
-            jets: events.value_offsets(),
-            ids,
-        })
+        let what = "a TRefArray member (List<List<UInt32>>)";
+        Ok(Constituents(PerObject::of::<UInt32Type>(
+            batch,
+            &label.branch(),
+            what,
+        )?))
     }
 
     /// The unique ids each jet of event `row` holds, jet by jet.
     pub(super) fn jets(&self, row: usize) -> impl Iterator<Item = &'a [u32]> + '_ {
-        let (first, end) = (self.jets[row] as usize, self.jets[row + 1] as usize);
-        (first..end).map(|jet| self.ids.event(jet))
+        self.0.objects(row)
     }
 
     /// Unique id → the index of the last jet of event `row` that holds it.
@@ -85,7 +66,7 @@ impl<'a> Constituents<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hh4b_framework::arrow::array::{ListArray, RecordBatch, UInt32Array};
+    use hh4b_framework::arrow::array::{Array, ListArray, RecordBatch, UInt32Array};
     use hh4b_framework::arrow::buffer::OffsetBuffer;
     use hh4b_framework::arrow::datatypes::{DataType, Field, Schema};
     use std::sync::Arc;

@@ -12,8 +12,9 @@
 
 use super::jet_labels::{Constituents, JetLabel};
 use super::ntupler::P4;
+use super::per_object::PerObject;
 use hh4b_framework::ModuleError;
-use hh4b_framework::arrow::array::{Array, ArrayRef, AsArray};
+use hh4b_framework::arrow::array::ArrayRef;
 use hh4b_framework::arrow::datatypes::{
     DataType, Field, Float32Type, Float64Type, Int32Type, UInt32Type,
 };
@@ -174,36 +175,17 @@ impl<'a> StoredJets<'a> {
     }
 }
 
-/// A `TLorentzVector[5]` member of a collection (`List<List<Float64>>`: per event, per jet,
-/// x, y, z, t of each vector).
+/// A `TLorentzVector[5]` member of a collection: per jet, x, y, z, t of each vector.
 struct Groomed<'a> {
     name: String,
-    /// Jet offsets per event (events + 1).
-    jets: &'a [i32],
-    /// Each jet's components (the collection's jets of all events, one after another).
-    components: Jagged<'a, f64>,
+    vectors: PerObject<'a, f64>,
 }
 
 impl<'a> Groomed<'a> {
     fn of(batch: &'a EventBatch, name: String) -> Result<Self, ModuleError> {
-        let wrong = || {
-            ModuleError::batch(format!(
-                "column '{name}' is not a TLorentzVector member (List<List<Float64>>)"
-            ))
-        };
-        let events = batch
-            .column(&name)?
-            .as_list_opt::<i32>()
-            .ok_or_else(wrong)?;
-        if events.null_count() > 0 {
-            return Err(wrong());
-        }
-        let components = Jagged::new::<Float64Type>(&name, events.values().as_ref())?;
-        Ok(Groomed {
-            name,
-            jets: events.value_offsets(),
-            components,
-        })
+        let what = "a TLorentzVector member (List<List<Float64>>)";
+        let vectors = PerObject::of::<Float64Type>(batch, &name, what)?;
+        Ok(Groomed { name, vectors })
     }
 
     /// The masses of the first vector of each of event `row`'s `jets` jets, as
@@ -214,19 +196,18 @@ impl<'a> Groomed<'a> {
         jets: usize,
         masses: &mut JaggedBuilder<Float32Type>,
     ) -> Result<(), ModuleError> {
-        let (first, end) = (self.jets[row] as usize, self.jets[row + 1] as usize);
-        if end - first != jets {
+        let found = self.vectors.count(row);
+        if found != jets {
             return Err(ModuleError::event(
                 row,
                 format!(
-                    "{} has {} jets, not {jets} (a corrupt file?)",
-                    self.name,
-                    end - first
+                    "{} has {found} jets, not {jets} (a corrupt file?)",
+                    self.name
                 ),
             ));
         }
-        for jet in first..end {
-            let Some(&[x, y, z, t]) = self.components.event(jet).first_chunk::<4>() else {
+        for vectors in self.vectors.objects(row) {
+            let Some(&[x, y, z, t]) = vectors.first_chunk::<4>() else {
                 return Err(ModuleError::event(
                     row,
                     format!("{}: a jet without its groomed vectors", self.name),
