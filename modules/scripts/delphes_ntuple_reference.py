@@ -14,7 +14,10 @@ tops (genpart_*) and the process_index counted from them, part_fjlabel (the stor
 whose Constituents refer to each candidate, matched by unique id; the last one wins) and the
 stored AK8 jets (section 6: fj_pt/eta/phi/mass, fj_energy from SetPtEtaPhiM, fj_nparticles
 counting the constituents that are candidates of the event, fj_sdmass / fj_trmass as
-TLorentzVector::M of SoftDroppedP4[0] / TrimmedP4[0]). For each column: every
+TLorentzVector::M of SoftDroppedP4[0] / TrimmedP4[0]), and gen_part_boson (which of the two
+truth Higgs bosons each candidate's generator particles descend from, 3 for both: mothers
+M1..M2 as a range where M2 > M1, a path ends at its first Higgs, whose copies lead up to the
+status-22 one). For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -25,6 +28,8 @@ import sys
 
 import numpy as np
 import uproot
+
+sys.setrecursionlimit(100_000)  # particle_bosons follows the record's mothers recursively
 
 HIGGS = (25, 35)
 
@@ -132,6 +137,52 @@ def groomed_mass(vectors):
     return -np.sqrt(-m2) if m2 < 0 else np.sqrt(m2)
 
 
+def mothers(gen, i):
+    n = len(gen["PID"])
+    m1, m2 = int(gen["M1"][i]), int(gen["M2"][i])
+    ok = lambda m: 0 <= m < n  # noqa: E731
+    if ok(m1) and ok(m2) and m2 > m1:
+        return list(range(m1, m2 + 1))
+    return [m for m in dict.fromkeys([m1, m2]) if ok(m)]
+
+
+def particle_bosons(gen, pair):
+    """Per generator particle, bit 1 / 2 for descending from gen_higgs1 / gen_higgs2."""
+    n, memo = len(gen["PID"]), {}
+
+    def bosons(i):
+        if i in memo:
+            return memo[i]
+        memo[i] = 0  # a loop in a damaged record counts for nothing
+        if abs(gen["PID"][i]) in HIGGS:
+            j = i
+            while (gen["Status"][j] != 22 and 0 <= gen["M1"][j] < n
+                   and gen["PID"][gen["M1"][j]] == gen["PID"][j]):
+                j = int(gen["M1"][j])
+            memo[i] = {pair[0]: 1, pair[1]: 2}.get(j, 0) if pair else 0
+            return memo[i]
+        r = 0
+        for m in mothers(gen, i):
+            r |= bosons(m)
+        memo[i] = r
+        return r
+
+    return [bosons(i) for i in range(n)]
+
+
+def candidate_bosons(gen, particle_ids, refs, keep, pair):
+    of = particle_bosons(gen, pair)
+    index = {int(u): i for i, u in enumerate(particle_ids)}
+    out = []
+    for c in np.flatnonzero(keep):
+        b = 0
+        for u in refs[c]:
+            if int(u) in index:
+                b |= of[index[int(u)]]
+        out.append(b)
+    return np.array(out)
+
+
 def fat_jet_columns(ak8, fat_jets, candidate_ids):
     pt, eta, phi, mass = (ak8[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     known = {int(u) for u in candidate_ids}
@@ -145,7 +196,7 @@ def fat_jet_columns(ak8, fat_jets, candidate_ids):
     }
 
 
-def event_columns(pf, vz, gen, fat_jets):
+def event_columns(pf, vz, gen, fat_jets, particle_ids, particle_refs):
     pt, eta, phi, mass = (pf[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     keep = (np.abs(pf["Eta"]) <= 5) & (pf["PT"] > 0)
     pt, eta, phi, mass = pt[keep], eta[keep], phi[keep], mass[keep]
@@ -175,6 +226,8 @@ def event_columns(pf, vz, gen, fat_jets):
     }
     higgs = [i for i in range(len(gen["PID"]))
              if abs(gen["PID"][i]) in HIGGS and gen["Status"][i] == 22][:2]
+    out["gen_part_boson"] = candidate_bosons(gen, particle_ids, particle_refs, keep,
+                                             higgs if len(higgs) == 2 else None)
     for k, name in enumerate(("gen_higgs1", "gen_higgs2")):
         for m, member in (("pt", "PT"), ("eta", "Eta"), ("phi", "Phi"), ("mass", "Mass")):
             out[f"{name}_{m}"] = float(gen[member][higgs[k]]) if len(higgs) == 2 else 0.0
@@ -217,13 +270,16 @@ def main(path, out_path):
     gen = {m: tree[f"Particle.{m}"].array(library="np") for m in gen_members}
     vz = tree["Vertex.Z"].array(library="np")
     fat_jets = tree["JetPUPPIAK8.Constituents"].array(library="np")
+    particle_ids = tree["Particle.fUniqueID"].array(library="np")
+    particle_refs = tree["ParticleFlowCandidate.Particles"].array(library="ak")["refs"].to_list()
     ak8 = {m: tree[f"JetPUPPIAK8.{m}"].array(library="np") for m in ("PT", "Eta", "Phi", "Mass")}
     for m in ("SoftDroppedP4[5]", "TrimmedP4[5]"):
         ak8[m] = tree[f"JetPUPPIAK8.{m}"].array(library="ak").to_list()
     events = []
     for i in range(tree.num_entries):
         columns = event_columns({m: pf[m][i] for m in pf}, vz[i],
-                                {m: gen[m][i] for m in gen}, fat_jets[i])
+                                {m: gen[m][i] for m in gen}, fat_jets[i], particle_ids[i],
+                                particle_refs[i])
         columns.update(fat_jet_columns({m: ak8[m][i] for m in ak8}, fat_jets[i],
                                        pf["fUniqueID"][i]))
         events.append(columns)

@@ -4,7 +4,9 @@
 //! `Event`, `Weight`) with [`RootSource`] and converts every batch, on the worker that decodes
 //! it, into the columns the paper's ntupler writes (`ntupler`): the PUPPI candidates as
 //! `part_*`, their sums, the truth Higgs bosons and b hadrons, the heavy bosons and tops with
-//! their decays (`genpart_*`) and the process they make (`process_index`, `gen_parts`).
+//! their decays (`genpart_*`) and the process they make (`process_index`, `gen_parts`), and,
+//! beyond the ntupler, the truth boson each candidate comes from (`gen_part_boson`,
+//! `candidate_boson`).
 //! Everything downstream (jet clustering, SophonAK4, the triggers, ParT, the fits) then runs on
 //! Delphes input as it does on the toy or on ntuples.
 //!
@@ -14,6 +16,7 @@
 //! ntupler writes them (`jet_*`, `fj_*`: `stored_jets`). The chain itself re-clusters its jets
 //! from the candidates.
 
+mod candidate_boson;
 mod gen_parts;
 mod jet_labels;
 mod ntupler;

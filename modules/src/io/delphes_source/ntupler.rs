@@ -21,8 +21,10 @@
 //!
 //! Computed in f64 from the float members, stored as f32, as the ntupler's TLorentzVectors do.
 
+use super::candidate_boson::{PARTICLE_IDS, PARTICLE_REFS, ParticleBosons};
 use super::gen_parts::{process_index, stored_particles};
 use super::jet_labels::{CANDIDATE_IDS, Constituents, JetLabel};
+use super::per_object::PerObject;
 use super::stored_jets::{self, StoredJets};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
@@ -35,7 +37,7 @@ use hh4b_framework::arrow::datatypes::{
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
 /// The Delphes branches every conversion reads (with their names inside it).
@@ -182,6 +184,7 @@ impl Conversion {
     /// The Delphes branches read.
     pub(crate) fn branches(&self) -> Vec<String> {
         let mut branches: Vec<String> = BRANCHES.iter().map(|b| b.to_string()).collect();
+        branches.extend([PARTICLE_REFS.to_string(), PARTICLE_IDS.to_string()]);
         if !self.labels.is_empty() {
             branches.push(CANDIDATE_IDS.into());
             branches.extend(self.labels.iter().map(JetLabel::branch));
@@ -208,6 +211,7 @@ fn schema(labels: &[JetLabel]) -> SchemaRef {
     fields.extend(EVENT_F32.iter().map(|n| scalar(n, DataType::Float32)));
     fields.extend(PART_F32.iter().map(|n| list(n, DataType::Float32)));
     fields.extend(PART_I32.iter().map(|n| list(n, DataType::Int32)));
+    fields.push(list("gen_part_boson", DataType::Int32));
     fields.extend(labels.iter().map(|l| list(l.column, DataType::Int32)));
     fields.extend(BHADRON_F32.iter().map(|n| list(n, DataType::Float32)));
     fields.extend(BHADRON_I32.iter().map(|n| list(n, DataType::Int32)));
@@ -400,6 +404,9 @@ impl Conversion {
             .iter()
             .map(|l| StoredJets::of(&batch, l, rows))
             .collect::<Result<Vec<_>, _>>()?;
+        let refs = PerObject::of::<UInt32Type>(&batch, PARTICLE_REFS, "a TRefArray member")?;
+        let particle_ids = batch.jagged::<UInt32Type>(PARTICLE_IDS)?;
+        let mut boson = JaggedBuilder::<Int32Type>::with_capacity(rows, 0);
         let mut out = Columns::new(rows);
         let mut labels = builders::<Int32Type>(jets.len(), rows);
         let mut events = Vec::with_capacity(rows);
@@ -423,7 +430,10 @@ impl Conversion {
                 }
             }
             let record = GenRecord::of(&inputs, row);
-            let higgs = higgs_pair(&record);
+            let pair = higgs_indices(&record);
+            let bosons = ParticleBosons::trace(&record, pair);
+            candidate_bosons(&bosons, &refs, &particle_ids, row, &keep, &mut boson)?;
+            let higgs = higgs_pair(&record, pair);
             for (col, v) in out.event_f32.iter_mut().zip(sums.into_iter().chain(higgs)) {
                 col.push(v as f32);
             }
@@ -448,6 +458,7 @@ impl Conversion {
         );
         arrays.extend(out.part_f32.into_iter().map(JaggedBuilder::finish));
         arrays.extend(out.part_i32.into_iter().map(JaggedBuilder::finish));
+        arrays.push(boson.finish());
         arrays.extend(labels.into_iter().map(JaggedBuilder::finish));
         arrays.extend(out.bhadron_f32.into_iter().map(JaggedBuilder::finish));
         arrays.extend(out.bhadron_i32.into_iter().map(JaggedBuilder::finish));
@@ -457,6 +468,37 @@ impl Conversion {
         arrays.extend(stored.into_iter().flat_map(StoredJets::finish));
         Ok(RecordBatch::try_new(self.schema(), arrays)?)
     }
+}
+
+/// `gen_part_boson` of each selected candidate (`keep`) of event `row` (`candidate_boson`).
+fn candidate_bosons(
+    bosons: &ParticleBosons,
+    refs: &PerObject<u32>,
+    particle_ids: &Jagged<u32>,
+    row: usize,
+    keep: &[usize],
+    out: &mut JaggedBuilder<Int32Type>,
+) -> Result<(), ModuleError> {
+    let ids = particle_ids.event(row);
+    if ids.len() != bosons.len() {
+        return Err(ModuleError::event(
+            row,
+            format!("{PARTICLE_IDS} differs in length from the Particle members (a corrupt file?)"),
+        ));
+    }
+    let index: HashMap<u32, usize> = ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+    let refs: Vec<&[u32]> = refs.objects(row).collect();
+    if keep.last().is_some_and(|&i| i >= refs.len()) {
+        return Err(ModuleError::event(
+            row,
+            format!("{PARTICLE_REFS} has fewer arrays than the candidates (a corrupt file?)"),
+        ));
+    }
+    for &i in keep {
+        out.push(bosons.candidate(refs[i], &index));
+    }
+    out.end_event();
+    Ok(())
 }
 
 /// The label of each selected candidate (`keep`) of event `row`, one column per collection.
@@ -612,12 +654,18 @@ fn gen_parts(record: &GenRecord, stored: &[usize], out: &mut Columns) {
     out.genpart_pid.end_event();
 }
 
-/// `gen_higgs1/2` (pt, eta, phi, mass) and `gen_dihiggs_mass`, `gen_dihiggs_HT`, in
-/// [`EVENT_F32`] order; zeros unless two are found.
-fn higgs_pair(record: &GenRecord) -> [f64; 10] {
+/// The indices of `gen_higgs1` and `gen_higgs2`: the first two Higgs bosons of the hard
+/// process in index order (NTUPLER.md §8), if there are two.
+fn higgs_indices(record: &GenRecord) -> Option<[usize; 2]> {
     let mut found = (0..record.len())
         .filter(|&i| HIGGS_PIDS.contains(&record.pid[i].abs()) && record.status[i] == HARD_STATUS);
-    let (Some(a), Some(b)) = (found.next(), found.next()) else {
+    Some([found.next()?, found.next()?])
+}
+
+/// `gen_higgs1/2` (pt, eta, phi, mass) and `gen_dihiggs_mass`, `gen_dihiggs_HT`, in
+/// [`EVENT_F32`] order, for the `pair` of [`higgs_indices`]; zeros without one.
+fn higgs_pair(record: &GenRecord, pair: Option<[usize; 2]>) -> [f64; 10] {
+    let Some([a, b]) = pair else {
         return [0.0; 10];
     };
     let v = |k, i| record.value(k, i);

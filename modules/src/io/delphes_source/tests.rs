@@ -191,3 +191,30 @@ fn a_missing_collection_or_a_truncated_file_names_file_and_branch() {
     assert!(e.contains("cut.root") && e.contains("truncated"), "{e}");
     assert_eq!(e.lines().count(), 1, "{e}");
 }
+
+#[test]
+fn the_candidates_of_the_leading_fat_jets_come_from_the_truth_bosons() {
+    let batch = read_all();
+    let value = |name: &str| events(batch.column_by_name(name).unwrap().as_ref());
+    let (bosons, labels) = (value("gen_part_boson"), value("part_fjlabel"));
+    let in_jet0: Vec<f64> = bosons
+        .iter()
+        .flatten()
+        .zip(labels.iter().flatten())
+        .filter(|(_, l)| **l == 0.0)
+        .map(|(b, _)| *b)
+        .collect();
+    let from_one = in_jet0.iter().filter(|&&b| b == 1.0 || b == 2.0).count();
+    // 228 of the 269 candidates of this boosted sample's leading fat jets.
+    assert!(
+        from_one * 4 > in_jet0.len() * 3,
+        "{from_one} of {}",
+        in_jet0.len()
+    );
+    assert!(
+        bosons
+            .iter()
+            .flatten()
+            .all(|b| [0.0, 1.0, 2.0, 3.0].contains(b))
+    );
+}
