@@ -389,7 +389,6 @@ mod tests {
 
     #[test]
     fn normal_equations_give_the_same_bits_on_every_instruction_set() {
-        use hh4b_simd::Isa;
         let (m, n) = (37, 5);
         let jac: Vec<f64> = (0..m * n).map(|k| (k as f64 * 0.37).sin()).collect();
         let r: Vec<f64> = (0..m).map(|k| (k as f64 * 1.3).cos()).collect();
@@ -402,22 +401,16 @@ mod tests {
                 g: &mut g,
             };
             simd::run_on(isa, kernel);
-            (a, g)
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (bits(&a), bits(&g))
         };
-        let (a, g) = solve(Isa::Baseline);
+        let (a, g) = simd::same_on_every_isa(solve);
+        let floats = |v: Vec<u64>| v.into_iter().map(f64::from_bits).collect::<Vec<_>>();
+        let (a, g) = (floats(a), floats(g));
         let column = |k: usize| &jac[k * m..(k + 1) * m];
         let plain = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| x * y).sum::<f64>();
         assert!((g[2] - plain(column(2), &r)).abs() < 1e-12);
         assert!((a[n + 3] - plain(column(1), column(3))).abs() < 1e-12);
-        for isa in Isa::available() {
-            let (a_isa, g_isa) = solve(isa);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(
-                (bits(&a_isa), bits(&g_isa)),
-                (bits(&a), bits(&g)),
-                "{isa:?}"
-            );
-        }
     }
 
     #[test]

@@ -497,7 +497,6 @@ impl BackgroundTerms {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hh4b_simd::Isa;
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
@@ -529,14 +528,11 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             (bits(&r), bits(&jac))
         };
-        let baseline = evaluate(Isa::Baseline);
+        let baseline = simd::same_on_every_isa(evaluate);
         assert!(
             baseline.0.iter().any(|&b| b != 0),
             "the residuals are not all zero"
         );
-        for isa in Isa::available() {
-            assert_eq!(evaluate(isa), baseline, "{isa:?}");
-        }
     }
 
     #[test]

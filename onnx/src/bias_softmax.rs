@@ -288,10 +288,7 @@ mod tests {
             hh4b_simd::run_on(isa, blocks).unwrap();
             scores
         };
-        let baseline = rows(hh4b_simd::Isa::Baseline);
-        for isa in hh4b_simd::Isa::available() {
-            assert_eq!(rows(isa), baseline, "{isa:?}");
-        }
+        hh4b_simd::same_on_every_isa(rows);
     }
 
     #[test]

@@ -343,11 +343,8 @@ mod tests {
             hh4b_simd::run_on(isa, rows);
             out
         };
-        let baseline = differences(hh4b_simd::Isa::Baseline);
+        let baseline = hh4b_simd::same_on_every_isa(differences);
         assert_eq!(baseline[3 * 19 + 4], a[3 * 19 + 4] - b[19 + 4]);
-        for isa in hh4b_simd::Isa::available() {
-            assert_eq!(differences(isa), baseline, "{isa:?}");
-        }
     }
 
     #[test]

@@ -293,10 +293,7 @@ mod tests {
             hh4b_simd::run_on(isa, rows);
             data
         };
-        let baseline = normed(hh4b_simd::Isa::Baseline);
-        for isa in hh4b_simd::Isa::available() {
-            assert_eq!(normed(isa), baseline, "{isa:?}");
-        }
+        hh4b_simd::same_on_every_isa(normed);
     }
 
     #[test]

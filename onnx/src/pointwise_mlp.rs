@@ -470,10 +470,7 @@ mod tests {
             hh4b_simd::run_on(isa, items).unwrap();
             out
         };
-        let baseline = run(hh4b_simd::Isa::Baseline);
-        for isa in hh4b_simd::Isa::available() {
-            assert_eq!(run(isa), baseline, "{isa:?}");
-        }
+        hh4b_simd::same_on_every_isa(run);
     }
 
     /// erf by its Taylor series (enough terms for |x| < 3).

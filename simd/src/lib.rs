@@ -57,6 +57,20 @@ impl Isa {
     }
 }
 
+/// For the kernels' tests: `run(isa)` on every instruction set of this CPU must equal (`==`)
+/// what it gives on the baseline, which is returned (for the test's own checks). Compare bits
+/// (`to_bits`) in `run`'s result where ±0 or NaN matter.
+///
+/// # Panics
+/// When an instruction set gives another result, naming it.
+pub fn same_on_every_isa<T: PartialEq + std::fmt::Debug>(mut run: impl FnMut(Isa) -> T) -> T {
+    let baseline = run(Isa::Baseline);
+    for isa in Isa::available() {
+        assert_eq!(run(isa), baseline, "{isa:?} differs from the baseline");
+    }
+    baseline
+}
+
 /// Runs `kernel`, compiled for the widest instruction set the CPU has.
 pub fn run<K: Kernel>(kernel: K) -> K::Output {
     let widest = [Isa::Avx512, Isa::Avx2]
@@ -91,4 +105,16 @@ pub fn run_on<K: Kernel>(isa: Isa, kernel: K) -> K::Output {
     #[cfg(not(target_arch = "x86_64"))]
     let _ = isa; // only the baseline is compiled here
     kernel.run()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_result_that_depends_on_the_instruction_set_is_caught() {
+        let caught = std::panic::catch_unwind(|| same_on_every_isa(|isa| isa == Isa::Baseline));
+        assert_eq!(caught.is_err(), Isa::available().len() > 1);
+        assert_eq!(same_on_every_isa(|_| 7), 7);
+    }
 }
