@@ -137,50 +137,82 @@ fn gather(
         .ok_or("internal: a list column without offsets")?;
     for i in range {
         let entry = &basket.data[starts[i]..starts[i + 1]];
-        if let (Some(inner), Shape::LorentzVectors(per_object)) = (g.inner.as_mut(), layout.shape) {
-            let raw = &mut g.raw;
-            let vectors = read_lorentz_vectors(entry, |xyzt| {
-                xyzt.iter().for_each(|v| raw.extend_from_slice(v));
-            })
-            .map_err(|m| format!("entry {i}: {m}"))?;
-            if vectors % per_object != 0 {
-                return Err(format!(
-                    "entry {i}: {vectors} vectors, not a whole number of objects of {per_object}"
-                ));
+        let raw = &mut g.raw;
+        let count = match (layout.shape, g.inner.as_mut()) {
+            (Shape::RefArrays, Some(inner)) => ref_arrays(i, entry, raw, inner)?,
+            (Shape::LorentzVectors(per_object), Some(inner)) => {
+                lorentz_objects(i, entry, per_object, raw, inner)?
             }
-            for _ in 0..vectors / per_object {
-                push_count(inner, 4 * per_object)?;
-            }
-            push_count(offsets, vectors / per_object)?;
-            continue;
-        }
-        if let Some(inner) = g.inner.as_mut() {
-            let raw = &mut g.raw;
-            let arrays = read_ref_arrays(entry, |ids| {
-                raw.extend_from_slice(ids);
-                push_count(inner, ids.len() / 4)
-            })
-            .map_err(|m| format!("entry {i}: {m}"))?;
-            push_count(offsets, arrays)?;
-            continue;
-        }
-        let body = entry
-            .get(header..)
-            .ok_or_else(|| format!("entry {i} has {} bytes, less than its header", entry.len()))?;
-        if body.len() % size != 0 {
-            return Err(format!(
-                "entry {i} has {} bytes, not a whole number of values",
-                body.len()
-            ));
-        }
-        let n = body.len() / size;
-        if header > 0 {
-            check_vector_header(entry, n).map_err(|m| format!("entry {i}: {m}"))?;
-        }
-        g.raw.extend_from_slice(body);
-        push_count(offsets, n)?;
+            _ => numbers(i, entry, header, size, raw)?,
+        };
+        push_count(offsets, count)?;
     }
     Ok(())
+}
+
+/// The ids of a `TRefArray` member's entry `i` appended to `raw`, and each object's count to
+/// `inner`; returns the number of objects.
+fn ref_arrays(
+    i: usize,
+    entry: &[u8],
+    raw: &mut Vec<u8>,
+    inner: &mut Vec<i32>,
+) -> std::result::Result<usize, String> {
+    read_ref_arrays(entry, |ids| {
+        raw.extend_from_slice(ids);
+        push_count(inner, ids.len() / 4)
+    })
+    .map_err(|m| format!("entry {i}: {m}"))
+}
+
+/// The components of a `TLorentzVector` member's entry `i` (`per_object` vectors an object)
+/// appended to `raw`, and each object's count to `inner`; returns the number of objects.
+fn lorentz_objects(
+    i: usize,
+    entry: &[u8],
+    per_object: usize,
+    raw: &mut Vec<u8>,
+    inner: &mut Vec<i32>,
+) -> std::result::Result<usize, String> {
+    let vectors = read_lorentz_vectors(entry, |xyzt| {
+        xyzt.iter().for_each(|v| raw.extend_from_slice(v));
+    })
+    .map_err(|m| format!("entry {i}: {m}"))?;
+    if vectors % per_object != 0 {
+        return Err(format!(
+            "entry {i}: {vectors} vectors, not a whole number of objects of {per_object}"
+        ));
+    }
+    for _ in 0..vectors / per_object {
+        push_count(inner, 4 * per_object)?;
+    }
+    Ok(vectors / per_object)
+}
+
+/// The values of variable-size entry `i` of numbers (after a `std::vector`'s header of
+/// `header` bytes, if any) appended to `raw`; returns their number.
+fn numbers(
+    i: usize,
+    entry: &[u8],
+    header: usize,
+    size: usize,
+    raw: &mut Vec<u8>,
+) -> std::result::Result<usize, String> {
+    let body = entry
+        .get(header..)
+        .ok_or_else(|| format!("entry {i} has {} bytes, less than its header", entry.len()))?;
+    if body.len() % size != 0 {
+        return Err(format!(
+            "entry {i} has {} bytes, not a whole number of values",
+            body.len()
+        ));
+    }
+    let n = body.len() / size;
+    if header > 0 {
+        check_vector_header(entry, n).map_err(|m| format!("entry {i}: {m}"))?;
+    }
+    raw.extend_from_slice(body);
+    Ok(n)
 }
 
 /// A `std::vector` entry starts with its byte count (flagged) and its number of values.

@@ -18,18 +18,13 @@
 //! mothers; in the example a pion's `M1..=M2` are the three status-71 partons of its string);
 //! else `M1` and `M2`, those that point at a particle.
 
-use super::ntupler::GenRecord;
+use super::ntupler::{GenRecord, HARD_STATUS, HIGGS_PIDS};
 use std::collections::HashMap;
 
 /// The branch of the candidates' references to generator particles.
 pub(super) const PARTICLE_REFS: &str = "ParticleFlowCandidate.Particles";
 /// The branch of the generator particles' unique ids.
 pub(super) const PARTICLE_IDS: &str = "Particle.fUniqueID";
-
-/// The PDG ids of the Higgs bosons traced to.
-const HIGGS_PIDS: [i32; 2] = [25, 35];
-/// The status of the hard process's copy of a boson.
-const HARD_STATUS: i32 = 22;
 
 /// Bit 1 for `gen_higgs1`, bit 2 for `gen_higgs2`.
 type Bosons = u8;
@@ -106,10 +101,7 @@ fn higgs(record: &GenRecord, i: usize, pair: Option<[usize; 2]>) -> Option<Boson
         if record.status[copy] == HARD_STATUS {
             break;
         }
-        match usize::try_from(record.m1[copy])
-            .ok()
-            .filter(|&m| m < record.len())
-        {
+        match record.index(record.m1[copy]) {
             Some(m) if record.pid[m] == record.pid[copy] => copy = m,
             _ => break,
         }
@@ -123,8 +115,7 @@ fn higgs(record: &GenRecord, i: usize, pair: Option<[usize; 2]>) -> Option<Boson
 
 /// The mothers of particle `i`: `M1..=M2` where `M2 > M1`, else `M1` and `M2`.
 fn mothers<'a>(record: &'a GenRecord, i: usize) -> impl Iterator<Item = usize> + 'a {
-    let valid = |raw: i32| usize::try_from(raw).ok().filter(|&m| m < record.len());
-    let (m1, m2) = (valid(record.m1[i]), valid(record.m2[i]));
+    let (m1, m2) = (record.index(record.m1[i]), record.index(record.m2[i]));
     let range = match (m1, m2) {
         (Some(a), Some(b)) if b > a => a..b + 1,
         _ => 0..0,

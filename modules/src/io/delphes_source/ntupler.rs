@@ -135,8 +135,8 @@ const GENPART_F32: [&str; 4] = ["genpart_pt", "genpart_eta", "genpart_phi", "gen
 /// Candidates the ntupler keeps: |η| ≤ 5 (NTUPLER.md §2).
 const ABS_ETA_MAX: f32 = 5.0;
 /// |PID| of the Higgs bosons (SM and a second one) and the status of the hard process's.
-const HIGGS_PIDS: [i32; 2] = [25, 35];
-const HARD_STATUS: i32 = 22;
+pub(super) const HIGGS_PIDS: [i32; 2] = [25, 35];
+pub(super) const HARD_STATUS: i32 = 22;
 /// The ntupler's cap on the mother search of one b hadron (NTUPLER.md §8).
 const MAX_POPS: usize = 1000;
 
@@ -622,7 +622,7 @@ impl<'a> GenRecord<'a> {
     }
 
     /// An index stored in the record, if it points at a particle.
-    fn index(&self, raw: i32) -> Option<usize> {
+    pub(super) fn index(&self, raw: i32) -> Option<usize> {
         usize::try_from(raw).ok().filter(|&i| i < self.len())
     }
 
