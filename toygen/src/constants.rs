@@ -73,7 +73,7 @@ pub const QCD_MAX_EXTRA: u32 = 3;
 /// Extra QCD partons have pT up to this fraction of the leading parton's pT.
 pub const QCD_EXTRA_PT_FRACTION: f64 = 0.8;
 
-// ---- parton-level HT of the generator-level filter (`Generator::parton_ht`) ----
+// ---- the partons a generator-level filter counts (`Generator::parton_pts`) ----
 
 /// Smallest parton pT counted (GeV): the 4j trigger's jets are above 30 GeV.
 pub const PARTON_HT_PT_MIN: f64 = 20.0;

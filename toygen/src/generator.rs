@@ -79,21 +79,23 @@ impl Generator {
         builder.finish()
     }
 
-    /// The parton-level HT of event `number`: the scalar pT sum of its partons (hard process,
-    /// extra radiation and gluon splittings, before fragmentation) with pT above
-    /// `PARTON_HT_PT_MIN` and |eta| below `PARTON_HT_ABS_ETA_MAX`. It costs the hard process
-    /// alone, a few per cent of a full event, which is what makes it a cheap generator-level
-    /// filter (as the HT-binned or filtered multijet samples of real analyses).
-    pub fn parton_ht(&self, number: u64) -> f64 {
+    /// The pT of event `number`'s partons (hard process, extra radiation and gluon
+    /// splittings, before fragmentation) with pT above `PARTON_HT_PT_MIN` and |eta| below
+    /// `PARTON_HT_ABS_ETA_MAX`, highest first: what a generator-level filter
+    /// ([`crate::PartonFilter`]) reads. It costs the hard process alone, a few per cent of a
+    /// full event.
+    pub fn parton_pts(&self, number: u64) -> Vec<f64> {
         let mut rng = EventRng::new(self.seed, self.process.index(), number);
         let mut event = Event::default();
         hard::generate(self.process, &mut rng, &mut event);
-        event
+        let mut pts: Vec<f64> = event
             .partons
             .iter()
             .filter(|q| q.p.pt() > PARTON_HT_PT_MIN && q.p.eta().abs() < PARTON_HT_ABS_ETA_MAX)
             .map(|q| q.p.pt())
-            .sum()
+            .collect();
+        pts.sort_by(|a, b| b.total_cmp(a));
+        pts
     }
 
     /// Generates event `number` into `event`.

@@ -19,6 +19,7 @@ pub mod constants;
 mod decays;
 mod detector;
 mod event;
+mod filter;
 mod fragmentation;
 mod generator;
 mod hard;
@@ -28,6 +29,7 @@ mod pileup;
 mod process;
 mod sampling;
 
+pub use filter::PartonFilter;
 pub use generator::Generator;
 pub use process::Process;
 

@@ -4,7 +4,7 @@
 use hh4b_framework::arrow::datatypes::SchemaRef;
 use hh4b_framework::error::did_you_mean;
 use hh4b_framework::{BuildContext, Configurable, ModuleError, PendingBatch, Source};
-use hh4b_toygen::{Generator, Process};
+use hh4b_toygen::{Generator, PartonFilter, Process};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -45,7 +45,8 @@ fn default_part_events() -> u64 {
 pub struct ToySample {
     /// Process name, as `process`.
     pub process: String,
-    /// Number of events of this process, generated (before `min_parton_ht`).
+    /// Number of events of this process, generated (before `min_parton_ht` and
+    /// `min_leading_parton_pt`).
     pub events: u64,
     /// Generator-level filter (GeV): keep only the events whose parton-level HT (the scalar
     /// pT sum of the partons with pT > 20 GeV and |eta| < 3, before fragmentation) is at
@@ -55,6 +56,12 @@ pub struct ToySample {
     /// by sigma L / N_gen. Event numbers keep their gaps; a job's event count is of the kept.
     #[serde(default)]
     pub min_parton_ht: Option<f64>,
+    /// Generator-level filter (GeV): keep only the events whose leading, second, ... parton
+    /// (of those `min_parton_ht` counts) has at least this pT, as the paper's multijet samples
+    /// require four generator-level jets above (70, 50, 35, 35) GeV. With `min_parton_ht`, an
+    /// event must pass both; `events` stays the generated count as for `min_parton_ht`.
+    #[serde(default)]
+    pub min_leading_parton_pt: Vec<f64>,
 }
 
 fn default_seed() -> u64 {
@@ -71,15 +78,16 @@ struct Stretch {
     generated: u64,
     next: u64,
     end: u64,
-    min_parton_ht: Option<f64>,
+    /// The generator-level filter, if any.
+    filter: Option<Arc<PartonFilter>>,
 }
 
 impl Stretch {
     /// Up to `max_rows` of the next event numbers that pass the filter.
-    fn next_kept(&mut self, min_parton_ht: f64, max_rows: usize) -> Vec<u64> {
+    fn next_kept(&mut self, filter: &PartonFilter, max_rows: usize) -> Vec<u64> {
         let mut kept = Vec::with_capacity(max_rows);
         while kept.len() < max_rows && self.next < self.end {
-            if self.generator.parton_ht(self.next) >= min_parton_ht {
+            if filter.accepts(&self.generator, self.next) {
                 kept.push(self.next);
             }
             self.next += 1;
@@ -110,6 +118,29 @@ pub fn parse_process(name: &str) -> Result<Process, ModuleError> {
     })
 }
 
+/// A sample's generator-level filter, its thresholds checked; `None` when it keeps all.
+fn parton_filter(s: &ToySample) -> Result<Option<Arc<PartonFilter>>, ModuleError> {
+    let thresholds = s.min_parton_ht.iter().map(|ht| ("min_parton_ht", *ht));
+    let leading = s
+        .min_leading_parton_pt
+        .iter()
+        .map(|pt| ("min_leading_parton_pt", *pt));
+    if let Some((name, bad)) = thresholds
+        .chain(leading)
+        .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+    {
+        return Err(ModuleError::config(format!(
+            "sample '{}': {name} = {bad} must be a finite number of GeV, at least 0",
+            s.process
+        )));
+    }
+    let filter = PartonFilter {
+        min_ht: s.min_parton_ht,
+        min_leading_pt: s.min_leading_parton_pt.clone(),
+    };
+    Ok((!filter.keeps_all()).then(|| Arc::new(filter)))
+}
+
 impl Configurable for ToySource {
     const TYPE: &'static str = "ToySource";
     const SUMMARY: &'static str =
@@ -122,6 +153,7 @@ impl Configurable for ToySource {
                 process,
                 events,
                 min_parton_ht: None,
+                min_leading_parton_pt: Vec::new(),
             }],
             (None, None, false) => p.samples,
             _ => {
@@ -149,12 +181,7 @@ impl Configurable for ToySource {
                 .ok_or_else(|| {
                     ModuleError::config("first_event + events does not fit a 64-bit event number")
                 })?;
-            if let Some(ht) = s.min_parton_ht.filter(|ht| !(ht.is_finite() && *ht >= 0.0)) {
-                return Err(ModuleError::config(format!(
-                    "sample '{}': min_parton_ht = {ht} must be a finite number of GeV, at least 0",
-                    s.process
-                )));
-            }
+            let filter = parton_filter(s)?;
             let generator = Arc::new(Generator::new(process, p.seed));
             let label: Arc<str> = format!("toy {} events, seed {}", s.process, p.seed).into();
             let mut next = p.first_event;
@@ -166,7 +193,7 @@ impl Configurable for ToySource {
                     generated: part_end - next,
                     next,
                     end: part_end,
-                    min_parton_ht: s.min_parton_ht,
+                    filter: filter.clone(),
                 });
                 next = part_end;
             }
@@ -188,7 +215,7 @@ impl Source for ToySource {
     fn total_events(&self) -> Option<u64> {
         self.stretches[self.current..self.end]
             .iter()
-            .map(|s| s.min_parton_ht.is_none().then_some(s.generated))
+            .map(|s| s.filter.is_none().then_some(s.generated))
             .sum()
     }
 
@@ -207,8 +234,8 @@ impl Source for ToySource {
         while self.current < self.end {
             let part = self.current;
             let stretch = &mut self.stretches[part];
-            if let Some(min_parton_ht) = stretch.min_parton_ht {
-                let kept = stretch.next_kept(min_parton_ht, max_rows);
+            if let Some(filter) = stretch.filter.clone() {
+                let kept = stretch.next_kept(&filter, max_rows);
                 if kept.is_empty() {
                     self.current += 1;
                     continue;
@@ -344,18 +371,22 @@ mod tests {
     }
 
     #[test]
-    fn a_filtered_sample_keeps_exactly_the_events_above_the_parton_ht() {
+    fn a_filtered_sample_keeps_exactly_the_events_above_both_thresholds() {
         let generator = Generator::new(Process::Qcd, 3);
-        let expect: Vec<u64> = (0..400)
-            .filter(|&e| generator.parton_ht(e) >= 250.0)
-            .collect();
+        let above_ht = |e: &u64| generator.parton_pts(*e).iter().sum::<f64>() >= 250.0;
+        let leading = |e: &u64| {
+            let pts = generator.parton_pts(*e);
+            pts.len() >= 2 && pts[0] >= 120.0 && pts[1] >= 80.0
+        };
+        let expect: Vec<u64> = (0..400).filter(|e| above_ht(e) && leading(e)).collect();
+        let ht_alone = (0..400).filter(above_ht).count();
         assert!(
-            !expect.is_empty() && expect.len() < 200,
-            "the filter keeps some, not most: {}",
+            !expect.is_empty() && expect.len() < ht_alone && ht_alone < 200,
+            "each filter keeps some, not most: {} of {ht_alone}",
             expect.len()
         );
         let mut source: ToySource = configure(
-            "seed = 3\nsamples = [{ process = 'qcd', events = 400, min_parton_ht = 250.0 }, { process = 'hh4b', events = 2 }]",
+            "seed = 3\nsamples = [{ process = 'qcd', events = 400, min_parton_ht = 250.0, min_leading_parton_pt = [120.0, 80.0] }, { process = 'hh4b', events = 2 }]",
         )
         .unwrap();
         assert_eq!(
@@ -395,6 +426,13 @@ mod tests {
                 "samples = [{{ process = 'qcd', events = 1, min_parton_ht = {bad} }}]"
             ));
             assert!(e[0].contains("sample 'qcd': min_parton_ht"), "{e:?}");
+            let e = refused::<ToySource>(&format!(
+                "samples = [{{ process = 'qcd', events = 1, min_leading_parton_pt = [50.0, {bad}] }}]"
+            ));
+            assert!(
+                e[0].contains("sample 'qcd': min_leading_parton_pt = "),
+                "{e:?}"
+            );
         }
     }
 
