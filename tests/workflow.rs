@@ -120,7 +120,7 @@ fn check_main_job_outputs(out: &Path, t: &str) {
         row[k].parse().ok()
     };
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 7, "{csv}");
+    assert_eq!(rows.len(), 8, "{csv}");
     for row in &rows {
         let target = column(row, "hh4b_efficiency").unwrap();
         let kept = column(row, "hh4b_kept_by_d").unwrap();
