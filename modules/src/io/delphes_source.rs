@@ -13,11 +13,13 @@
 //! Where the source names the Delphes jet collections (`jets`, `fat_jets`), each candidate
 //! also gets the index of the stored jet that holds it (`part_label`, `part_fjlabel`), from the
 //! jets' `Constituents` references (`jet_labels`), and the stored jets come out as the
-//! ntupler writes them (`jet_*`, `fj_*`: `stored_jets`). The chain itself re-clusters its jets
-//! from the candidates.
+//! ntupler writes them (`jet_*`, `fj_*`: `stored_jets`), the jets with their ghost-matched
+//! hadron and parton flavours (`ghost_flavour`). The chain itself re-clusters its jets from
+//! the candidates.
 
 mod candidate_boson;
 mod gen_parts;
+mod ghost_flavour;
 mod jet_labels;
 mod ntupler;
 mod per_object;
@@ -58,7 +60,8 @@ pub struct DelphesSourceParams {
     /// The Delphes jet collection whose constituents give `part_label`: the index of the jet
     /// that holds each candidate, −1 for none (the ntupler's `jetBranch`, "JetPUPPI"), and the
     /// stored jets as `jet_pt`, `jet_eta`, `jet_phi`, `jet_energy`, `jet_mass`,
-    /// `jet_nparticles`, `jet_flavor`. Without it there are none of these columns.
+    /// `jet_nparticles`, `jet_flavor` and the ghost-matched `jet_hadronFlavor`,
+    /// `jet_partonFlavor` (NTUPLER.md §5). Without it there are none of these columns.
     #[serde(default)]
     pub jets: Option<String>,
     /// Likewise the fat-jet collection of `part_fjlabel` and of `fj_pt`, `fj_eta`, `fj_phi`,

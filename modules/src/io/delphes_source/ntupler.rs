@@ -37,7 +37,7 @@ use hh4b_framework::arrow::datatypes::{
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// The Delphes branches every conversion reads (with their names inside it).
@@ -261,6 +261,28 @@ impl<'a> Inputs<'a> {
             .collect()
     }
 
+    /// The 4-vector of each of event `row`'s candidates (from PT, Eta, Phi, Mass) by its unique
+    /// id (`ids`, the event's `fUniqueID`s, checked as long as the members).
+    fn candidates_by_id(&self, ids: &[u32], row: usize) -> Result<HashMap<u32, P4>, ModuleError> {
+        let [pt, eta, phi, mass] = [0, 1, 2, 3].map(|k| self.pf_f32[k].event(row));
+        if ids.len() != pt.len() {
+            return Err(ModuleError::event(
+                row,
+                format!(
+                    "{CANDIDATE_IDS} differs in length from the candidates' members (a corrupt file?)"
+                ),
+            ));
+        }
+        Ok(ids
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| {
+                let v = |c: &[f32]| f64::from(c[i]);
+                (id, P4::from_pt_eta_phi_m(v(pt), v(eta), v(phi), v(mass)))
+            })
+            .collect())
+    }
+
     /// Checks that every member of a collection has the same length in event `row`.
     fn check_lengths(&self, row: usize) -> Result<(), ModuleError> {
         let pf = self.pf_f32.iter().map(|c| c.count(row));
@@ -296,9 +318,9 @@ fn try_map<const N: usize, T>(
 /// A 4-vector (px, py, pz, E) in f64.
 #[derive(Clone, Copy, Default)]
 pub(super) struct P4 {
-    px: f64,
-    py: f64,
-    pz: f64,
+    pub(super) px: f64,
+    pub(super) py: f64,
+    pub(super) pz: f64,
     pub(super) e: f64,
 }
 
@@ -422,14 +444,14 @@ impl Conversion {
             gen_weight.push_event(w);
             let keep = inputs.selected(row);
             let sums = particles(&inputs, row, &keep, &mut out);
+            let record = GenRecord::of(&inputs, row);
             if let Some(ids) = &ids {
                 label_candidates(ids, &jets, row, &keep, &mut labels)?;
-                let candidates: HashSet<u32> = ids.event(row).iter().copied().collect();
+                let candidates = inputs.candidates_by_id(ids.event(row), row)?;
                 for (s, constituents) in stored.iter_mut().zip(&jets) {
-                    s.push_event(row, constituents, &candidates)?;
+                    s.push_event(row, constituents, &candidates, &record)?;
                 }
             }
-            let record = GenRecord::of(&inputs, row);
             let pair = higgs_indices(&record);
             let bosons = ParticleBosons::trace(&record, pair);
             candidate_bosons(&bosons, &refs, &particle_ids, row, &keep, &mut boson)?;
@@ -626,10 +648,22 @@ impl<'a> GenRecord<'a> {
         usize::try_from(raw).ok().filter(|&i| i < self.len())
     }
 
-    /// The daughters `D1..=D2` (only `D1` when `D2` is before it).
+    /// The daughters `D1..=D2` (only `D1` when `D2` is before it) that are in the record.
     pub(super) fn daughters(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        let (d1, d2) = (self.d1[i], self.d2[i].max(self.d1[i]));
-        (d1..=d2).filter_map(|d| self.index(d))
+        self.in_record(self.d1[i], self.d2[i].max(self.d1[i]))
+    }
+
+    /// The particles `D1..=D2` as the ghost matcher's loops visit them: none when `D2` is
+    /// before `D1`, and only those that are in the record.
+    pub(super) fn daughter_range(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        self.in_record(self.d1[i], self.d2[i])
+    }
+
+    /// The indices `first..=last` that are in the record (a damaged range of billions costs
+    /// no more than the record's length).
+    fn in_record(&self, first: i32, last: i32) -> impl Iterator<Item = usize> + '_ {
+        let end = i32::try_from(self.len()).unwrap_or(i32::MAX) - 1;
+        (first.max(0)..=last.min(end)).filter_map(|d| self.index(d))
     }
 }
 

@@ -7,11 +7,12 @@
 //! masses `fj_sdmass` / `fj_trmass` (`TLorentzVector::M` of the first of the jet's
 //! `SoftDroppedP4[5]` / `TrimmedP4[5]`: the groomed jet; the others are its subjets).
 //!
-//! Not made: the ghost-matched `jet_hadronFlavor` / `jet_partonFlavor` and the taggers'
-//! scores (the chain runs SophonAK4 on the jets it clusters).
+//! For jets also the ghost-matched `jet_hadronFlavor` / `jet_partonFlavor` (`ghost_flavour`).
+//! Not made: the taggers' scores (the chain runs SophonAK4 on the jets it clusters).
 
+use super::ghost_flavour::{StoredJet, ghost_flavours};
 use super::jet_labels::{Constituents, JetLabel};
-use super::ntupler::P4;
+use super::ntupler::{GenRecord, P4};
 use super::per_object::PerObject;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::ArrayRef;
@@ -21,7 +22,7 @@ use hh4b_framework::arrow::datatypes::{
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
 use hh4b_framework::jagged::{Jagged, JaggedBuilder};
-use std::collections::HashSet;
+use std::collections::HashMap;
 
 /// The Float32 columns of a collection, after its prefix (`jet_pt`, `fj_pt`, ...).
 const COLUMNS: [&str; 6] = ["pt", "eta", "phi", "energy", "mass", "nparticles"];
@@ -63,7 +64,9 @@ pub(super) fn fields(label: &JetLabel) -> Vec<Field> {
         .map(|c| list(format!("{p}_{c}"), DataType::Float32))
         .collect();
     if has_flavor(label) {
-        fields.push(list(format!("{p}_flavor"), DataType::Int32));
+        for c in ["flavor", "hadronFlavor", "partonFlavor"] {
+            fields.push(list(format!("{p}_{c}"), DataType::Int32));
+        }
     }
     if has_groomed(label) {
         fields.extend(GROOMED.map(|(_, c)| list(format!("{p}_{c}"), DataType::Float32)));
@@ -78,7 +81,8 @@ pub(super) struct StoredJets<'a> {
     /// Per event, per jet, the components of its groomed jets (x, y, z, t of each).
     groomed: Option<[Groomed<'a>; 2]>,
     columns: [JaggedBuilder<Float32Type>; 6],
-    flavors: JaggedBuilder<Int32Type>,
+    /// `flavor`, `hadronFlavor`, `partonFlavor`.
+    flavors: [JaggedBuilder<Int32Type>; 3],
     masses: [JaggedBuilder<Float32Type>; 2],
     name: &'a str,
 }
@@ -109,19 +113,20 @@ impl<'a> StoredJets<'a> {
             flavor,
             groomed,
             columns: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
-            flavors: JaggedBuilder::with_capacity(rows, 0),
+            flavors: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             masses: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             name: &label.collection,
         })
     }
 
-    /// Event `row`'s jets; `constituents` are the collection's, `candidates` the unique ids
-    /// of all the event's particle-flow candidates.
+    /// Event `row`'s jets; `constituents` are the collection's, `candidates` the 4-vectors of
+    /// all the event's particle-flow candidates by unique id, `record` its generator particles.
     pub(super) fn push_event(
         &mut self,
         row: usize,
         constituents: &Constituents,
-        candidates: &HashSet<u32>,
+        candidates: &HashMap<u32, P4>,
+        record: &GenRecord,
     ) -> Result<(), ModuleError> {
         let [pt, eta, phi, mass] = self.members.each_ref().map(|m| m.event(row));
         let jets: Vec<&[u32]> = constituents.jets(row).collect();
@@ -140,7 +145,7 @@ impl<'a> StoredJets<'a> {
         for (j, ids) in jets.iter().enumerate() {
             let (pt, eta, phi, mass) = (pt[j], eta[j], phi[j], mass[j]);
             let p4 = P4::from_pt_eta_phi_m(pt.into(), eta.into(), phi.into(), mass.into());
-            let nparticles = ids.iter().filter(|id| candidates.contains(id)).count();
+            let nparticles = ids.iter().filter(|id| candidates.contains_key(id)).count();
             let values = [pt, eta, phi, p4.e as f32, mass, nparticles as f32];
             for (column, v) in self.columns.iter_mut().zip(values) {
                 column.push(v);
@@ -149,8 +154,27 @@ impl<'a> StoredJets<'a> {
         self.columns.iter_mut().for_each(JaggedBuilder::end_event);
         if let Some(flavor) = flavor {
             // Delphes' UInt_t, written by the ntupler as an int (NTUPLER.md quirk 6).
-            flavor.iter().for_each(|&f| self.flavors.push(f as i32));
-            self.flavors.end_event();
+            flavor.iter().for_each(|&f| self.flavors[0].push(f as i32));
+            let stored: Vec<StoredJet> = jets
+                .iter()
+                .enumerate()
+                .map(|(j, ids)| StoredJet {
+                    eta: eta[j].into(),
+                    phi: phi[j].into(),
+                    constituents: ids
+                        .iter()
+                        .filter_map(|id| candidates.get(id).copied())
+                        .collect(),
+                })
+                .collect();
+            let flavours = ghost_flavours(&stored, record).map_err(|e| {
+                ModuleError::event(row, format!("the {} ghost matching: {e}", self.name))
+            })?;
+            for (hadron, parton) in flavours {
+                self.flavors[1].push(hadron);
+                self.flavors[2].push(parton);
+            }
+            self.flavors.iter_mut().for_each(JaggedBuilder::end_event);
         }
         for (groomed, masses) in self.groomed.iter().flatten().zip(&mut self.masses) {
             groomed.push_masses(row, pt.len(), masses)?;
@@ -166,7 +190,7 @@ impl<'a> StoredJets<'a> {
             .map(JaggedBuilder::finish)
             .collect();
         if self.flavor.is_some() {
-            arrays.push(self.flavors.finish());
+            arrays.extend(self.flavors.map(JaggedBuilder::finish));
         }
         if self.groomed.is_some() {
             arrays.extend(self.masses.map(JaggedBuilder::finish));
@@ -232,6 +256,20 @@ mod tests {
     use hh4b_framework::arrow::datatypes::{Float32Type, Schema};
     use std::sync::Arc;
 
+    /// An event without generator particles.
+    fn no_record() -> GenRecord<'static> {
+        GenRecord {
+            pid: &[],
+            status: &[],
+            m1: &[],
+            m2: &[],
+            d1: &[],
+            d2: &[],
+            charge: &[],
+            f32: [&[]; 8],
+        }
+    }
+
     fn label() -> JetLabel {
         JetLabel {
             column: "part_label",
@@ -296,7 +334,11 @@ mod tests {
         let constituents = Constituents::of(&batch, &label).unwrap();
         let mut jets = StoredJets::of(&batch, &label, 1).unwrap();
         // Id 9 is not a particle-flow candidate of the event.
-        jets.push_event(0, &constituents, &HashSet::from([1, 2, 3]))
+        let candidates = HashMap::from([1, 2, 3].map(|id| {
+            let p = P4::from_pt_eta_phi_m(10.0 * f64::from(id), 0.1, 0.5, 0.0);
+            (id, p)
+        }));
+        jets.push_event(0, &constituents, &candidates, &no_record())
             .unwrap();
         let arrays = jets.finish();
         let names: Vec<String> = fields(&label).iter().map(|f| f.name().clone()).collect();
@@ -309,7 +351,9 @@ mod tests {
                 "jet_energy",
                 "jet_mass",
                 "jet_nparticles",
-                "jet_flavor"
+                "jet_flavor",
+                "jet_hadronFlavor",
+                "jet_partonFlavor"
             ]
         );
         let values = |k: usize| -> Vec<f32> {
@@ -322,8 +366,11 @@ mod tests {
         let energy_2 = ((30f64 * 1f64.cosh()).powi(2) + 16.0).sqrt() as f32;
         assert_eq!(values(3), [(1600f64 + 9.0).sqrt() as f32, energy_2]);
         assert_eq!(values(5), [2.0, 1.0]);
-        let flavor = arrays[6].as_list::<i32>().value(0);
-        assert_eq!(flavor.as_primitive::<Int32Type>().values(), &[5, 0]);
+        let flavors = |k: usize| arrays[k].as_list::<i32>().value(0);
+        assert_eq!(flavors(6).as_primitive::<Int32Type>().values(), &[5, 0]);
+        // With no ghosts, light and no parton (ghost_flavour's tests have the rest).
+        assert_eq!(flavors(7).as_primitive::<Int32Type>().values(), &[0, 0]);
+        assert_eq!(flavors(8).as_primitive::<Int32Type>().values(), &[-1, -1]);
     }
 
     #[test]
@@ -333,7 +380,7 @@ mod tests {
         let constituents = Constituents::of(&batch, &label).unwrap();
         let mut jets = StoredJets::of(&batch, &label, 1).unwrap();
         let err = jets
-            .push_event(0, &constituents, &HashSet::new())
+            .push_event(0, &constituents, &HashMap::new(), &no_record())
             .unwrap_err()
             .to_string();
         assert!(err.contains("the J members differ in length"), "{err}");

@@ -218,3 +218,35 @@ fn the_candidates_of_the_leading_fat_jets_come_from_the_truth_bosons() {
             .all(|b| [0.0, 1.0, 2.0, 3.0].contains(b))
     );
 }
+
+#[test]
+fn the_ghost_matched_flavours_equal_fastjets() {
+    // The example has no AK4 jets, so its AK8 jets stand in as `jets`: the ntupler's matching
+    // (anti-kt 0.4 over their constituents and the ghosts, dR < 0.2) is the same on any jets.
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/delphes/ghost_reference.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut s = configure::<DelphesSource>(&format!(
+        "files = [{:?}]\nprocess = 'higgs2p'\njets = 'JetPUPPIAK8'",
+        delphes()
+    ))
+    .unwrap();
+    let batch = drain(&mut s, 4);
+    for (column, key) in [
+        ("jet_hadronFlavor", "hadron_flavour"),
+        ("jet_partonFlavor", "parton_flavour"),
+    ] {
+        let mine = events(batch.column_by_name(column).unwrap().as_ref());
+        let want: Vec<Vec<f64>> = serde_json::from_value(want[key].clone()).unwrap();
+        assert_eq!(mine, want, "{column}");
+    }
+    // The fixture is no trivial one: b, c and light jets, and pair, single and no parton labels.
+    let parton: Vec<Vec<i32>> = serde_json::from_value(want["parton_flavour"].clone()).unwrap();
+    let parton: Vec<i32> = parton.concat();
+    for code in [-1, 16, 17, 18, 22, 25] {
+        assert!(parton.contains(&code), "{code}: {parton:?}");
+    }
+}
