@@ -2,7 +2,7 @@
 
 use crate::column::type_name;
 use crate::error::ColumnError;
-use crate::jagged::Jagged;
+use crate::jagged::{Jagged, Nested};
 use arrow::array::{
     Array, ArrayRef, ArrowPrimitiveType, BooleanArray, PrimitiveArray, RecordBatch,
 };
@@ -137,6 +137,15 @@ impl EventBatch {
         name: &str,
     ) -> Result<Jagged<'_, P::Native>, ColumnError> {
         Jagged::new::<P>(name, self.column(name)?.as_ref())
+    }
+
+    /// A nested `List<List<P>>` column (per event its objects, per object its values), read
+    /// without copying.
+    pub fn nested<P: ArrowPrimitiveType>(
+        &self,
+        name: &str,
+    ) -> Result<Nested<'_, P::Native>, ColumnError> {
+        Nested::new::<P>(name, self.column(name)?.as_ref())
     }
 
     /// Any numeric scalar column converted to f64 (nulls kept as nulls).

@@ -128,6 +128,113 @@ impl<P: ArrowPrimitiveType> JaggedBuilder<P> {
     }
 }
 
+/// A read-only view of a `List<List<primitive>>` column: per event its objects, per object
+/// its values (a Delphes jet's constituent references, a per-jet list of particle indices).
+#[derive(Debug, Clone, Copy)]
+pub struct Nested<'a, T> {
+    /// Object offsets per event (events + 1).
+    objects: &'a [i32],
+    /// Each object's values (the objects of all events, one after another).
+    values: Jagged<'a, T>,
+}
+
+impl<'a, T: arrow::datatypes::ArrowNativeType> Nested<'a, T> {
+    /// Views `array` as a nested column of `P` values; `name` is used in errors. A null event
+    /// or object is an error (no reader of objects has a meaning for it).
+    pub fn new<P: ArrowPrimitiveType<Native = T>>(
+        name: &str,
+        array: &'a dyn Array,
+    ) -> Result<Self, ColumnError> {
+        let wrong = || ColumnError::WrongType {
+            name: name.to_string(),
+            expected: format!("List<List<{}>>", P::DATA_TYPE),
+            found: crate::column::type_name(array.data_type()),
+        };
+        let events = array
+            .as_any()
+            .downcast_ref::<ListArray>()
+            .ok_or_else(wrong)?;
+        let values = Jagged::new::<P>(name, events.values().as_ref()).map_err(|e| match e {
+            ColumnError::WrongType { .. } => wrong(),
+            e => e,
+        })?;
+        if events.null_count() > 0 || values.nulls.is_some_and(|n| n.null_count() > 0) {
+            return Err(ColumnError::NullValues(name.to_string()));
+        }
+        Ok(Nested {
+            objects: events.value_offsets(),
+            values,
+        })
+    }
+
+    /// Number of events.
+    pub fn len(&self) -> usize {
+        self.objects.len() - 1
+    }
+
+    /// Whether there are no events.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The number of objects of event `row`.
+    pub fn count(&self, row: usize) -> usize {
+        (self.objects[row + 1] - self.objects[row]) as usize
+    }
+
+    /// The values of each object of event `row`, object by object.
+    pub fn objects(&self, row: usize) -> impl Iterator<Item = &'a [T]> + '_ {
+        let (first, end) = (self.objects[row] as usize, self.objects[row + 1] as usize);
+        (first..end).map(|object| self.values.event(object))
+    }
+}
+
+/// Builds a `List<List<P>>` column event by event, object by object.
+#[derive(Debug)]
+pub struct NestedBuilder<P: ArrowPrimitiveType> {
+    /// Object offsets per event.
+    objects: Vec<i32>,
+    /// The objects' values, one "event" of this builder per object.
+    values: JaggedBuilder<P>,
+    /// Objects closed so far.
+    closed: i32,
+}
+
+impl<P: ArrowPrimitiveType> Default for NestedBuilder<P> {
+    fn default() -> Self {
+        NestedBuilder {
+            objects: vec![0],
+            values: JaggedBuilder::default(),
+            closed: 0,
+        }
+    }
+}
+
+impl<P: ArrowPrimitiveType> NestedBuilder<P> {
+    /// Appends a whole object (its values) to the current event.
+    pub fn push_object(&mut self, values: impl IntoIterator<Item = P::Native>) {
+        values.into_iter().for_each(|v| self.values.push(v));
+        self.values.end_event();
+        self.closed += 1;
+    }
+
+    /// Closes the current event.
+    pub fn end_event(&mut self) {
+        self.objects.push(self.closed);
+    }
+
+    /// The finished `List<List<P>>` array.
+    pub fn finish(self) -> ArrayRef {
+        let values = self.values.finish();
+        Arc::new(ListArray::new(
+            item_field(values.data_type().clone()),
+            OffsetBuffer::new(ScalarBuffer::from(self.objects)),
+            values,
+            None,
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -150,6 +257,32 @@ mod tests {
         let sliced = array.slice(1, 2);
         let j = Jagged::new::<Float32Type>("x", sliced.as_ref()).unwrap();
         assert_eq!(j.iter().collect::<Vec<_>>(), vec![&[][..], &[3.0][..]]);
+    }
+
+    #[test]
+    fn nested_lists_build_and_read_back_object_by_object() {
+        let mut b = NestedBuilder::<Int32Type>::default();
+        b.push_object([1, 2]);
+        b.push_object([]);
+        b.end_event();
+        b.end_event();
+        b.push_object([3]);
+        b.end_event();
+        let array = b.finish();
+        let n = Nested::new::<Int32Type>("jet_candidates", array.as_ref()).unwrap();
+        assert_eq!((n.len(), n.count(0), n.count(1), n.count(2)), (3, 2, 0, 1));
+        assert_eq!(n.objects(0).collect::<Vec<_>>(), [&[1, 2][..], &[]]);
+        assert_eq!(n.objects(2).collect::<Vec<_>>(), [&[3][..]]);
+        let sliced = array.slice(2, 1);
+        let n = Nested::new::<Int32Type>("jet_candidates", sliced.as_ref()).unwrap();
+        assert_eq!(n.objects(0).collect::<Vec<_>>(), [&[3][..]]);
+        // A flat list is not a nested one, and the error says what was expected.
+        let flat = JaggedBuilder::<Int32Type>::default().finish();
+        let err = Nested::new::<Int32Type>("x", flat.as_ref()).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "column 'x' is List<Int32>, expected List<List<Int32>>"
+        );
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub use batch::EventBatch;
 pub use column::{ColumnSpec, ColumnType, ProductSpec, list_of};
 pub use config::{Config, OnError};
 pub use error::{ColumnError, ConfigError, FrameworkError, ModuleError};
-pub use jagged::{Jagged, JaggedBuilder};
+pub use jagged::{Jagged, JaggedBuilder, Nested, NestedBuilder};
 pub use job::Job;
 pub use module::{
     Analyzer, BuildContext, Configurable, Filter, ModuleKind, Output, PendingBatch, Producer,

@@ -22,7 +22,6 @@ mod gen_parts;
 mod ghost_flavour;
 mod jet_labels;
 mod ntupler;
-mod per_object;
 mod stored_jets;
 
 use super::inputs::OnBadFile;

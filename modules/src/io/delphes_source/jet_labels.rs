@@ -4,10 +4,10 @@
 //! last such jet when several do, and −1 when none does. A reference is matched by the
 //! candidate's unique id (`ParticleFlowCandidate.fUniqueID`), which is what a `TRef` stores.
 
-use super::per_object::PerObject;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::datatypes::UInt32Type;
 use hh4b_framework::batch::EventBatch;
+use hh4b_framework::jagged::Nested;
 use std::collections::HashMap;
 
 /// The branch of the candidates' unique ids.
@@ -33,17 +33,12 @@ impl JetLabel {
 
 /// One collection's constituents in a batch: per event, its jets; per jet, the unique ids of
 /// what it holds.
-pub(super) struct Constituents<'a>(PerObject<'a, u32>);
+pub(super) struct Constituents<'a>(Nested<'a, u32>);
 
 impl<'a> Constituents<'a> {
     /// The constituents of `label`'s collection in `batch`.
     pub(super) fn of(batch: &'a EventBatch, label: &JetLabel) -> Result<Self, ModuleError> {
-        let what = "a TRefArray member (List<List<UInt32>>)";
-        Ok(Constituents(PerObject::of::<UInt32Type>(
-            batch,
-            &label.branch(),
-            what,
-        )?))
+        Ok(Constituents(batch.nested::<UInt32Type>(&label.branch())?))
     }
 
     /// The unique ids each jet of event `row` holds, jet by jet.

@@ -24,7 +24,6 @@
 use super::candidate_boson::{PARTICLE_IDS, PARTICLE_REFS, ParticleBosons};
 use super::gen_parts::{process_index, stored_particles};
 use super::jet_labels::{CANDIDATE_IDS, Constituents, JetLabel};
-use super::per_object::PerObject;
 use super::stored_jets::{self, StoredJets};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
@@ -36,7 +35,7 @@ use hh4b_framework::arrow::datatypes::{
 };
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
-use hh4b_framework::jagged::{Jagged, JaggedBuilder};
+use hh4b_framework::jagged::{Jagged, JaggedBuilder, Nested};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -426,7 +425,7 @@ impl Conversion {
             .iter()
             .map(|l| StoredJets::of(&batch, l, rows))
             .collect::<Result<Vec<_>, _>>()?;
-        let refs = PerObject::of::<UInt32Type>(&batch, PARTICLE_REFS, "a TRefArray member")?;
+        let refs = batch.nested::<UInt32Type>(PARTICLE_REFS)?;
         let particle_ids = batch.jagged::<UInt32Type>(PARTICLE_IDS)?;
         let mut boson = JaggedBuilder::<Int32Type>::with_capacity(rows, 0);
         let mut out = Columns::new(rows);
@@ -495,7 +494,7 @@ impl Conversion {
 /// `gen_part_boson` of each selected candidate (`keep`) of event `row` (`candidate_boson`).
 fn candidate_bosons(
     bosons: &ParticleBosons,
-    refs: &PerObject<u32>,
+    refs: &Nested<u32>,
     particle_ids: &Jagged<u32>,
     row: usize,
     keep: &[usize],

@@ -13,7 +13,6 @@
 use super::ghost_flavour::{StoredJet, ghost_flavours};
 use super::jet_labels::{Constituents, JetLabel};
 use super::ntupler::{GenRecord, P4};
-use super::per_object::PerObject;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::ArrayRef;
 use hh4b_framework::arrow::datatypes::{
@@ -21,7 +20,7 @@ use hh4b_framework::arrow::datatypes::{
 };
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
-use hh4b_framework::jagged::{Jagged, JaggedBuilder};
+use hh4b_framework::jagged::{Jagged, JaggedBuilder, Nested};
 use std::collections::HashMap;
 
 /// The Float32 columns of a collection, after its prefix (`jet_pt`, `fj_pt`, ...).
@@ -202,13 +201,12 @@ impl<'a> StoredJets<'a> {
 /// A `TLorentzVector[5]` member of a collection: per jet, x, y, z, t of each vector.
 struct Groomed<'a> {
     name: String,
-    vectors: PerObject<'a, f64>,
+    vectors: Nested<'a, f64>,
 }
 
 impl<'a> Groomed<'a> {
     fn of(batch: &'a EventBatch, name: String) -> Result<Self, ModuleError> {
-        let what = "a TLorentzVector member (List<List<Float64>>)";
-        let vectors = PerObject::of::<Float64Type>(batch, &name, what)?;
+        let vectors = batch.nested::<Float64Type>(&name)?;
         Ok(Groomed { name, vectors })
     }
 
