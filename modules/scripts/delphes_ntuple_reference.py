@@ -15,9 +15,10 @@ whose Constituents refer to each candidate, matched by unique id; the last one w
 stored AK8 jets (section 6: fj_pt/eta/phi/mass, fj_energy from SetPtEtaPhiM, fj_nparticles
 counting the constituents that are candidates of the event, fj_sdmass / fj_trmass as
 TLorentzVector::M of SoftDroppedP4[0] / TrimmedP4[0]), and gen_part_boson (which of the two
-truth Higgs bosons each candidate's generator particles descend from, 3 for both: mothers
-M1..M2 as a range where M2 > M1, a path ends at its first Higgs, whose copies lead up to the
-status-22 one). For each column: every
+truth Higgs bosons each candidate's generator particles descend from, 3 for both: a path
+ends at its first Higgs, whose copies lead up to the status-22 one; mothers are M1 and M2,
+and between them, where M2 > M1, those that list the particle among their daughters D1..D2).
+For each column: every
 event's values (float64, before the f32 store) for the scalar columns and the particle columns
 of the first two events, and per-event lengths and sums for the rest. The Rust test compares at
 float precision.
@@ -138,12 +139,14 @@ def groomed_mass(vectors):
 
 
 def mothers(gen, i):
+    """M1 and M2, and between them (M2 > M1) those whose daughters D1..D2 include i."""
     n = len(gen["PID"])
     m1, m2 = int(gen["M1"][i]), int(gen["M2"][i])
     ok = lambda m: 0 <= m < n  # noqa: E731
+    out = [m for m in dict.fromkeys([m1, m2]) if ok(m)]
     if ok(m1) and ok(m2) and m2 > m1:
-        return list(range(m1, m2 + 1))
-    return [m for m in dict.fromkeys([m1, m2]) if ok(m)]
+        out += [m for m in range(m1 + 1, m2) if i in daughters(gen, m)]
+    return out
 
 
 def particle_bosons(gen, pair):

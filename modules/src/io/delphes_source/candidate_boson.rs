@@ -8,15 +8,20 @@
 //! the mothers are followed up to the first Higgs boson on every path; that boson's copies are
 //! followed up (`M1` of the same PDG id) to the hard-process one (status 22), which is
 //! `gen_higgs1` or `gen_higgs2`. The value is 1 or 2 for the one boson reached, 3 when both
-//! are, 0 for neither (the underlying event, radiation from the beams). Both happens for a
-//! neutral candidate whose calorimeter cell took particles of each boson, and for hadrons of
-//! a string that colour reconnection joined across the two bosons' partons (in the example,
-//! 92 of 1 188 candidates; 228 of the 269 in the leading fat jets come from one boson).
+//! are, 0 for neither (the underlying event, radiation from the beams). Both could happen for
+//! a neutral candidate whose calorimeter cell took particles of each boson, or for hadrons of a
+//! string that colour reconnection joined across the two bosons' partons; the example has
+//! none (of its 1 188 candidates 165 come from the first boson, 243 from the second, 780 from
+//! neither; 228 of the 269 in the leading fat jets from one boson).
 //!
-//! Mothers: where `M2 > M1` the particles `M1..=M2` are all mothers (Pythia's convention, kept
-//! by Delphes: a hadron from a string has the string's partons, copied next to each other, as
-//! mothers; in the example a pion's `M1..=M2` are the three status-71 partons of its string);
-//! else `M1` and `M2`, those that point at a particle.
+//! Mothers: `M1` and `M2`, and where `M2 > M1` the particles between them whose daughters
+//! `D1..=D2` include the particle. Delphes' HepMC reader (the paper's samples went Pythia →
+//! HepMC → Delphes) stores the first and the last incoming particle of the production vertex
+//! as `M1` and `M2`, and a vertex's outgoing particles next to each other as `D1..=D2`: a
+//! string's hadrons have its partons, copied next to each other, as mothers, and all of
+//! `M1..=M2` are mothers; but a particle of two mothers far apart (a status-73 particle of the
+//! example's event 3 has mothers 374 and 402) would otherwise take in what lies between (there,
+//! both Higgs bosons' copies).
 
 use super::ntupler::{GenRecord, HARD_STATUS, HIGGS_PIDS};
 use std::collections::HashMap;
@@ -113,18 +118,16 @@ fn higgs(record: &GenRecord, i: usize, pair: Option<[usize; 2]>) -> Option<Boson
     })
 }
 
-/// The mothers of particle `i`: `M1..=M2` where `M2 > M1`, else `M1` and `M2`.
+/// The mothers of particle `i`: `M1`, `M2`, and where `M2 > M1` the particles between them
+/// that have `i` among their daughters.
 fn mothers<'a>(record: &'a GenRecord, i: usize) -> impl Iterator<Item = usize> + 'a {
     let (m1, m2) = (record.index(record.m1[i]), record.index(record.m2[i]));
-    let range = match (m1, m2) {
-        (Some(a), Some(b)) if b > a => a..b + 1,
+    let between = match (m1, m2) {
+        (Some(a), Some(b)) if b > a => a + 1..b,
         _ => 0..0,
     };
-    let single = match range.is_empty() {
-        true => [m1, m2.filter(|&b| Some(b) != m1)],
-        false => [None, None],
-    };
-    range.chain(single.into_iter().flatten())
+    let ends = [m1, m2.filter(|&b| Some(b) != m1)].into_iter().flatten();
+    ends.chain(between.filter(move |&m| record.daughters(m).any(|d| d == i)))
 }
 
 #[cfg(test)]
@@ -133,7 +136,8 @@ mod tests {
 
     /// Two Higgs bosons (1, 2; a copy 3 of the first) decaying to b quarks (4, 5), a gluon from
     /// the beam (6), the string's copies of 4, 6, 5 (7, 8, 9), hadrons from ranges of them
-    /// (10: 7..=8, 11: 7..=9), one from the gluon alone (12), and a loop (13 ↔ 14).
+    /// (10: 7..=8, 11: 7..=9), one from the gluon alone (12), a loop (13 ↔ 14), and a photon of
+    /// two mothers far apart (15: 4 and 6, the second boson's 5 between them not its mother).
     fn record() -> Vec<[i32; 3]> {
         // [pid, status, m1], m2 below
         vec![
@@ -152,6 +156,7 @@ mod tests {
             [22, 1, 8],
             [211, 1, 14],
             [211, 1, 13],
+            [22, 73, 4],
         ]
     }
 
@@ -162,7 +167,12 @@ mod tests {
         let status: Vec<i32> = rows.iter().map(|r| r[1]).collect();
         let m1: Vec<i32> = rows.iter().map(|r| r[2]).collect();
         let mut m2 = vec![-1; rows.len()];
-        (m2[10], m2[11]) = (8, 9);
+        (m2[10], m2[11], m2[15]) = (8, 9, 6);
+        // The daughters the ranges rely on: the string's partons' hadrons.
+        let (mut d1, mut d2) = (vec![-1; rows.len()], vec![-1; rows.len()]);
+        for (m, first, last) in [(7, 10, 11), (8, 10, 12), (9, 11, 11)] {
+            (d1[m], d2[m]) = (first, last);
+        }
         let none = vec![0; rows.len()];
         let zeros = vec![0f32; rows.len()];
         let record = GenRecord {
@@ -170,8 +180,8 @@ mod tests {
             status: &status,
             m1: &m1,
             m2: &m2,
-            d1: &none,
-            d2: &none,
+            d1: &d1,
+            d2: &d2,
             charge: &none,
             f32: [&zeros; 8],
         };
@@ -196,6 +206,11 @@ mod tests {
             "a tower of the second boson's b and the gluon"
         );
         assert_eq!(of(&[113]), 0, "a loop in the record counts for nothing");
+        assert_eq!(
+            of(&[115]),
+            1,
+            "a particle between two mothers is no mother unless it has the daughter"
+        );
         assert_eq!(of(&[]), 0);
         let no_pair = ParticleBosons::trace(&record, None);
         assert_eq!(no_pair.candidate(&[111], &index), 0);
