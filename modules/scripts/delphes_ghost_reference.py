@@ -106,6 +106,8 @@ def event_flavours(pf, gen, jets):
             if k is None:
                 continue
             v = uproot_p4(pf, k)
+            if v[0] == 0 and v[1] == 0 and not math.isfinite(v[2]):
+                continue  # zero pT at |eta| = 999.9: no momentum, no direction
             pj = fastjet.PseudoJet(*v)
             pj.set_user_index(j)
             inputs.append(pj)
@@ -141,10 +143,12 @@ def event_flavours(pf, gen, jets):
 
 
 def uproot_p4(pf, k):
-    """TLorentzVector::SetPtEtaPhiM of the candidate's members, in float64."""
+    """TLorentzVector::SetPtEtaPhiM of the candidate's members, in float64 (SetXYZM's energy)."""
     pt, eta, phi, m = (float(pf[c][k]) for c in ("PT", "Eta", "Phi", "Mass"))
+    pt = abs(pt)
     px, py, pz = pt * math.cos(phi), pt * math.sin(phi), pt * math.sinh(eta)
-    return px, py, pz, math.sqrt((pt * math.cosh(eta)) ** 2 + m * m)
+    p2 = px * px + py * py + pz * pz
+    return px, py, pz, math.sqrt(p2 + m * m) if m >= 0 else math.sqrt(max(p2 - m * m, 0.0))
 
 
 def main(path, collection, out_path):

@@ -35,6 +35,16 @@ sys.setrecursionlimit(100_000)  # particle_bosons follows the record's mothers r
 HIGGS = (25, 35)
 
 
+def set_pt_eta_phi_m(pt, eta, phi, m):
+    """TLorentzVector::SetPtEtaPhiM: |pt|, and SetXYZM's E = sqrt(p2 + m2), or
+    sqrt(max(p2 - m2, 0)) for a negative mass."""
+    pt = np.abs(pt)
+    px, py, pz = pt * np.cos(phi), pt * np.sin(phi), pt * np.sinh(eta)
+    p2 = px * px + py * py + pz * pz
+    e = np.where(m >= 0, np.sqrt(p2 + m * m), np.sqrt(np.maximum(p2 - m * m, 0)))
+    return px, py, pz, e
+
+
 def wrap(x):
     return (x + np.pi) % (2 * np.pi) - np.pi
 
@@ -193,7 +203,7 @@ def fat_jet_columns(ak8, fat_jets, candidate_ids):
         "fj_sdmass": np.array([groomed_mass(j) for j in ak8["SoftDroppedP4[5]"]]),
         "fj_trmass": np.array([groomed_mass(j) for j in ak8["TrimmedP4[5]"]]),
         "fj_pt": pt, "fj_eta": eta, "fj_phi": phi, "fj_mass": mass,
-        "fj_energy": np.sqrt((pt * np.cosh(eta)) ** 2 + mass ** 2),
+        "fj_energy": set_pt_eta_phi_m(pt, eta, phi, mass)[3],
         "fj_nparticles": np.array([sum(int(u) in known for u in refs) for refs in fat_jets],
                                   dtype=np.float64),
     }
@@ -203,8 +213,7 @@ def event_columns(pf, vz, gen, fat_jets, particle_ids, particle_refs):
     pt, eta, phi, mass = (pf[k].astype(np.float64) for k in ("PT", "Eta", "Phi", "Mass"))
     keep = (np.abs(pf["Eta"]) <= 5) & (pf["PT"] > 0)
     pt, eta, phi, mass = pt[keep], eta[keep], phi[keep], mass[keep]
-    px, py, pz = pt * np.cos(phi), pt * np.sin(phi), pt * np.sinh(eta)
-    e = np.sqrt((pt * np.cosh(eta)) ** 2 + mass ** 2)
+    px, py, pz, e = set_pt_eta_phi_m(pt, eta, phi, mass)
     s = np.array([px.sum(), py.sum(), pz.sum(), e.sum()])
     s_pt = np.hypot(s[0], s[1])
     s_eta = np.arcsinh(s[2] / s_pt)

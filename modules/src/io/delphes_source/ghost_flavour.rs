@@ -41,7 +41,7 @@ enum Ghost {
 }
 
 /// A jet's axis and its particle-flow constituents (their 4-vectors, in the order the jet
-/// lists them).
+/// lists them; without those of no momentum and no direction, [`P4::is_null`]).
 pub(super) struct StoredJet {
     pub(super) eta: f64,
     pub(super) phi: f64,
@@ -95,7 +95,11 @@ pub(super) fn ghost_flavours(
 fn non_finite(jets: &[StoredJet], ghosts: &[(Ghost, usize)], mut index: usize) -> String {
     for (j, jet) in jets.iter().enumerate() {
         match index.checked_sub(jet.constituents.len()) {
-            None => return format!("constituent {index} of jet {j} has a non-finite momentum"),
+            None => {
+                return format!(
+                    "particle-flow constituent {index} of jet {j} has a non-finite momentum"
+                );
+            }
             Some(rest) => index = rest,
         }
     }
@@ -126,7 +130,8 @@ fn delta_r(eta1: f64, phi1: f64, eta2: f64, phi2: f64) -> f64 {
 /// The event's ghosts with their record indices: leptons, B hadrons, C hadrons, partons (the
 /// ntupler's order), each in record order.
 fn ghosts(record: &GenRecord) -> Vec<(Ghost, usize)> {
-    let with_pt = || (0..record.len()).filter(|&i| record.f32[4][i] > 0.0);
+    // As the ntupler's `PT <= 0` skip, which lets a NaN through (to the non-finite error).
+    let with_pt = || (0..record.len()).filter(|&i| !(record.f32[4][i] <= 0.0));
     let hard = |i: &usize| record.status[*i] == HARD_OUTGOING;
     let is_lepton = |i: &usize| match record.pid[*i].unsigned_abs() {
         11 | 13 => true,
@@ -213,7 +218,8 @@ fn hadron_flavour(matched: &[(Ghost, usize)]) -> i32 {
 }
 
 /// The parton flavour of a jet's matched ghosts: its leptons, then its partons, by decreasing
-/// PT (a stable sort: the ntupler's `std::sort` leaves equal PT in no set order).
+/// PT (a stable sort over record order; the ntupler's over FastJet's constituent order, so the
+/// two can differ only for exactly equal PT).
 fn flavour_of(matched: &[(Ghost, usize)], record: &GenRecord) -> i32 {
     let mut pids: Vec<(f32, i32)> = [Ghost::Lepton, Ghost::Parton]
         .iter()
@@ -259,7 +265,7 @@ pub(super) fn parton_flavour(pids: &[i32]) -> i32 {
         11 => 11 + negative,
         13 => 13 + negative,
         15 => 15 + negative,
-        21 => 10,
+        _ if leader == 21 => 10,
         5 => negative,
         4 => 2 + negative,
         3 => 4 + negative,
@@ -368,6 +374,51 @@ mod tests {
     }
 
     #[test]
+    fn the_hardest_ghosts_decide_and_only_valid_ones_count() {
+        let mut columns = Columns::of(&[
+            (5, 23, -1, -1, 60.0, 0.02, 0.51), // jet A: b, g, b̄ by PT; the b leads
+            (21, 23, -1, -1, 50.0, -0.02, 0.49),
+            (-5, 23, -1, -1, 40.0, 0.03, 0.52),
+            (521, 2, -1, -1, 30.0, 0.0, 0.5), // a B+ and a D0 in jet A: b wins
+            (421, 2, -1, -1, 30.0, 0.01, 0.5),
+            (13, 23, -1, -1, 40.0, 1.0, -0.5), // jet B: a lone μ⁻
+            (11, 23, -1, -1, 40.0, -1.0, 2.0), // jet C: an e⁻e⁺ pair
+            (-11, 23, -1, -1, 30.0, -1.0, 2.05),
+            (15, 23, 9, 9, 40.0, 2.0, -2.0), // jet D: a τ whose last copy gives an e: no ghost
+            (15, 2, 10, 10, 40.0, 2.0, -2.0),
+            (11, 1, -1, -1, 30.0, 2.0, -2.0),
+            (511, 2, -1, -1, 0.0, 2.0, -2.0), // and a B0 of PT 0 pointing into it: no ghost
+        ]);
+        // The PT-0 B0's momentum points into jet D all the same.
+        let into_d = P4::from_pt_eta_phi_m(30.0, 2.0, -2.0, 5.0);
+        for (k, v) in [into_d.px, into_d.py, into_d.pz, into_d.e]
+            .into_iter()
+            .enumerate()
+        {
+            columns.f32s[k][11] = v as f32;
+        }
+        let jets = [
+            jet(0.0, 0.5),
+            jet(1.0, -0.5),
+            jet(-1.0, 2.0),
+            jet(2.0, -2.0),
+        ];
+        let flavours = ghost_flavours(&jets, &columns.record()).unwrap();
+        assert_eq!(flavours, [(5, 0), (0, 13), (0, 23), (0, -1)]);
+    }
+
+    #[test]
+    fn a_jet_of_ghosts_alone_is_matched_when_nearest() {
+        // The axis given is 0.5 from the jet's particles, where a gluon's ghost makes a jet
+        // of its own: FastJet's inclusive jets above 0 GeV include it, and it is the match.
+        let columns = Columns::of(&[(21, 23, -1, -1, 60.0, 0.0, 1.0)]);
+        let mut shifted = jet(0.0, 0.5);
+        shifted.phi = 1.0;
+        let flavours = ghost_flavours(&[shifted], &columns.record()).unwrap();
+        assert_eq!(flavours, [(0, 10)]);
+    }
+
+    #[test]
     fn a_jet_farther_than_the_match_radius_from_every_new_jet_is_unmatched() {
         let columns = Columns::of(&[(5, 23, -1, -1, 60.0, 0.0, 0.8)]);
         // The axis given is 0.3 from the jet its particles make.
@@ -387,7 +438,7 @@ mod tests {
         let mut bad = jet(0.0, 0.8);
         bad.constituents[2].e = f64::INFINITY;
         let e = ghost_flavours(&[jet(1.0, 0.0), bad], &columns.record()).unwrap_err();
-        assert!(e.contains("constituent 2 of jet 1"), "{e}");
+        assert!(e.contains("particle-flow constituent 2 of jet 1"), "{e}");
     }
 
     #[test]
@@ -438,6 +489,7 @@ mod tests {
         assert_eq!(parton_flavour(&[]), PARTON_INVALID);
         assert_eq!(parton_flavour(&[6, -6]), PARTON_INVALID);
         assert_eq!(parton_flavour(&[-6, 5]), PARTON_INVALID);
+        assert_eq!(parton_flavour(&[-21]), PARTON_INVALID, "no antigluon");
     }
 
     #[test]

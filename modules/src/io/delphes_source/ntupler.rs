@@ -24,7 +24,7 @@
 use super::candidate_boson::{PARTICLE_IDS, PARTICLE_REFS, ParticleBosons};
 use super::gen_parts::{process_index, stored_particles};
 use super::jet_labels::{CANDIDATE_IDS, Constituents, JetLabel};
-use super::stored_jets::{self, StoredJets};
+use super::stored_jets::{self, Candidate, StoredJets};
 use crate::btag::features::wrap_phi;
 use hh4b_framework::ModuleError;
 use hh4b_framework::arrow::array::{
@@ -260,9 +260,15 @@ impl<'a> Inputs<'a> {
             .collect()
     }
 
-    /// The 4-vector of each of event `row`'s candidates (from PT, Eta, Phi, Mass) by its unique
-    /// id (`ids`, the event's `fUniqueID`s, checked as long as the members).
-    fn candidates_by_id(&self, ids: &[u32], row: usize) -> Result<HashMap<u32, P4>, ModuleError> {
+    /// Each of event `row`'s candidates by its unique id (`ids`, the event's `fUniqueID`s,
+    /// checked as long as the members): its 4-vector (from PT, Eta, Phi, Mass) and its index
+    /// among the `keep` ones, the part_* columns.
+    fn candidates_by_id(
+        &self,
+        ids: &[u32],
+        keep: &[usize],
+        row: usize,
+    ) -> Result<HashMap<u32, Candidate>, ModuleError> {
         let [pt, eta, phi, mass] = [0, 1, 2, 3].map(|k| self.pf_f32[k].event(row));
         if ids.len() != pt.len() {
             return Err(ModuleError::event(
@@ -272,12 +278,17 @@ impl<'a> Inputs<'a> {
                 ),
             ));
         }
+        let mut part = vec![None; ids.len()];
+        for (k, &i) in keep.iter().enumerate() {
+            part[i] = Some(k as i32);
+        }
         Ok(ids
             .iter()
             .enumerate()
             .map(|(i, &id)| {
                 let v = |c: &[f32]| f64::from(c[i]);
-                (id, P4::from_pt_eta_phi_m(v(pt), v(eta), v(phi), v(mass)))
+                let p4 = P4::from_pt_eta_phi_m(v(pt), v(eta), v(phi), v(mass));
+                (id, Candidate { p4, part: part[i] })
             })
             .collect())
     }
@@ -324,11 +335,23 @@ pub(super) struct P4 {
 }
 
 impl P4 {
-    /// As `TLorentzVector::SetPtEtaPhiM`.
+    /// As `TLorentzVector::SetPtEtaPhiM`: the pT's magnitude, and `SetXYZM`'s energy,
+    /// √(p² + m²), or √max(p² − m², 0) for a negative mass.
     pub(super) fn from_pt_eta_phi_m(pt: f64, eta: f64, phi: f64, m: f64) -> P4 {
+        let pt = pt.abs();
         let (px, py, pz) = (pt * phi.cos(), pt * phi.sin(), pt * eta.sinh());
-        let e = ((pt * eta.cosh()).powi(2) + m * m).sqrt();
+        let p2 = px * px + py * py + pz * pz;
+        let e = match m >= 0.0 {
+            true => (p2 + m * m).sqrt(),
+            false => (p2 - m * m).max(0.0).sqrt(),
+        };
         P4 { px, py, pz, e }
+    }
+
+    /// No momentum and no direction: a candidate of zero pT at Delphes' |η| = 999.9, whose
+    /// pz is 0 · sinh(η), not a number.
+    pub(super) fn is_null(self) -> bool {
+        self.px == 0.0 && self.py == 0.0 && !self.pz.is_finite()
     }
 
     fn add(self, o: P4) -> P4 {
@@ -446,7 +469,7 @@ impl Conversion {
             let record = GenRecord::of(&inputs, row);
             if let Some(ids) = &ids {
                 label_candidates(ids, &jets, row, &keep, &mut labels)?;
-                let candidates = inputs.candidates_by_id(ids.event(row), row)?;
+                let candidates = inputs.candidates_by_id(ids.event(row), &keep, row)?;
                 for (s, constituents) in stored.iter_mut().zip(&jets) {
                     s.push_event(row, constituents, &candidates, &record)?;
                 }

@@ -2,7 +2,9 @@
 //! §5, §6): every jet of the collection, in branch order, unselected, as `jet_*` (the
 //! `jets` collection, JetPUPPI) or `fj_*` (the `fat_jets` one, JetPUPPIAK8): pt, eta, phi and
 //! mass (the members), the energy of `SetPtEtaPhiM` of them, the number of constituents that
-//! are particle-flow candidates (stored as a float, as the ntupler does), for jets
+//! are particle-flow candidates (stored as a float, as the ntupler does), beyond the ntupler
+//! `*_candidates` (per jet, the part_* indices of the candidates it holds, in its
+//! `Constituents` order: what `NtupleJets` and `SophonAK4` need to tag the stored jets), for jets
 //! `jet_flavor` (Delphes' `Flavor`, as an int), and for fat jets the soft-drop and trimmed
 //! masses `fj_sdmass` / `fj_trmass` (`TLorentzVector::M` of the first of the jet's
 //! `SoftDroppedP4[5]` / `TrimmedP4[5]`: the groomed jet; the others are its subjets).
@@ -20,8 +22,16 @@ use hh4b_framework::arrow::datatypes::{
 };
 use hh4b_framework::batch::EventBatch;
 use hh4b_framework::column::list_of;
-use hh4b_framework::jagged::{Jagged, JaggedBuilder, Nested};
+use hh4b_framework::jagged::{Jagged, JaggedBuilder, Nested, NestedBuilder};
 use std::collections::HashMap;
+
+/// One of an event's particle-flow candidates: its 4-vector and, if the ntupler keeps it
+/// (NTUPLER.md §2), its index among the part_* columns.
+#[derive(Clone, Copy)]
+pub(super) struct Candidate {
+    pub(super) p4: P4,
+    pub(super) part: Option<i32>,
+}
 
 /// The Float32 columns of a collection, after its prefix (`jet_pt`, `fj_pt`, ...).
 const COLUMNS: [&str; 6] = ["pt", "eta", "phi", "energy", "mass", "nparticles"];
@@ -62,6 +72,7 @@ pub(super) fn fields(label: &JetLabel) -> Vec<Field> {
         .iter()
         .map(|c| list(format!("{p}_{c}"), DataType::Float32))
         .collect();
+    fields.push(list(format!("{p}_candidates"), list_of(DataType::Int32)));
     if has_flavor(label) {
         for c in ["flavor", "hadronFlavor", "partonFlavor"] {
             fields.push(list(format!("{p}_{c}"), DataType::Int32));
@@ -80,6 +91,7 @@ pub(super) struct StoredJets<'a> {
     /// Per event, per jet, the components of its groomed jets (x, y, z, t of each).
     groomed: Option<[Groomed<'a>; 2]>,
     columns: [JaggedBuilder<Float32Type>; 6],
+    candidates: NestedBuilder<Int32Type>,
     /// `flavor`, `hadronFlavor`, `partonFlavor`.
     flavors: [JaggedBuilder<Int32Type>; 3],
     masses: [JaggedBuilder<Float32Type>; 2],
@@ -112,6 +124,7 @@ impl<'a> StoredJets<'a> {
             flavor,
             groomed,
             columns: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
+            candidates: NestedBuilder::default(),
             flavors: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             masses: std::array::from_fn(|_| JaggedBuilder::with_capacity(rows, 0)),
             name: &label.collection,
@@ -124,7 +137,7 @@ impl<'a> StoredJets<'a> {
         &mut self,
         row: usize,
         constituents: &Constituents,
-        candidates: &HashMap<u32, P4>,
+        candidates: &HashMap<u32, Candidate>,
         record: &GenRecord,
     ) -> Result<(), ModuleError> {
         let [pt, eta, phi, mass] = self.members.each_ref().map(|m| m.event(row));
@@ -149,8 +162,11 @@ impl<'a> StoredJets<'a> {
             for (column, v) in self.columns.iter_mut().zip(values) {
                 column.push(v);
             }
+            let parts = ids.iter().filter_map(|id| candidates.get(id)?.part);
+            self.candidates.push_object(parts);
         }
         self.columns.iter_mut().for_each(JaggedBuilder::end_event);
+        self.candidates.end_event();
         if let Some(flavor) = flavor {
             // Delphes' UInt_t, written by the ntupler as an int (NTUPLER.md quirk 6).
             flavor.iter().for_each(|&f| self.flavors[0].push(f as i32));
@@ -162,7 +178,8 @@ impl<'a> StoredJets<'a> {
                     phi: phi[j].into(),
                     constituents: ids
                         .iter()
-                        .filter_map(|id| candidates.get(id).copied())
+                        .filter_map(|id| Some(candidates.get(id)?.p4))
+                        .filter(|p4| !p4.is_null())
                         .collect(),
                 })
                 .collect();
@@ -188,6 +205,7 @@ impl<'a> StoredJets<'a> {
             .into_iter()
             .map(JaggedBuilder::finish)
             .collect();
+        arrays.push(self.candidates.finish());
         if self.flavor.is_some() {
             arrays.extend(self.flavors.map(JaggedBuilder::finish));
         }
@@ -332,10 +350,12 @@ mod tests {
         let constituents = Constituents::of(&batch, &label).unwrap();
         let mut jets = StoredJets::of(&batch, &label, 1).unwrap();
         // Id 9 is not a particle-flow candidate of the event.
-        let candidates = HashMap::from([1, 2, 3].map(|id| {
-            let p = P4::from_pt_eta_phi_m(10.0 * f64::from(id), 0.1, 0.5, 0.0);
-            (id, p)
-        }));
+        // Candidates 1 and 3 are kept, as part_* 0 and 1; 2 is not (|eta| > 5, say).
+        let candidates =
+            HashMap::from([(1, Some(0)), (2, None), (3, Some(1))].map(|(id, part)| {
+                let p4 = P4::from_pt_eta_phi_m(10.0 * f64::from(id), 0.1, 0.5, 0.0);
+                (id, Candidate { p4, part })
+            }));
         jets.push_event(0, &constituents, &candidates, &no_record())
             .unwrap();
         let arrays = jets.finish();
@@ -349,6 +369,7 @@ mod tests {
                 "jet_energy",
                 "jet_mass",
                 "jet_nparticles",
+                "jet_candidates",
                 "jet_flavor",
                 "jet_hadronFlavor",
                 "jet_partonFlavor"
@@ -364,11 +385,18 @@ mod tests {
         let energy_2 = ((30f64 * 1f64.cosh()).powi(2) + 16.0).sqrt() as f32;
         assert_eq!(values(3), [(1600f64 + 9.0).sqrt() as f32, energy_2]);
         assert_eq!(values(5), [2.0, 1.0]);
+        let in_jets = Nested::new::<Int32Type>("jet_candidates", arrays[6].as_ref()).unwrap();
+        let in_jets: Vec<&[i32]> = in_jets.objects(0).collect();
+        assert_eq!(
+            in_jets,
+            [&[0][..], &[1]],
+            "the kept candidates, as part_* indices"
+        );
         let flavors = |k: usize| arrays[k].as_list::<i32>().value(0);
-        assert_eq!(flavors(6).as_primitive::<Int32Type>().values(), &[5, 0]);
+        assert_eq!(flavors(7).as_primitive::<Int32Type>().values(), &[5, 0]);
         // With no ghosts, light and no parton (ghost_flavour's tests have the rest).
-        assert_eq!(flavors(7).as_primitive::<Int32Type>().values(), &[0, 0]);
-        assert_eq!(flavors(8).as_primitive::<Int32Type>().values(), &[-1, -1]);
+        assert_eq!(flavors(8).as_primitive::<Int32Type>().values(), &[0, 0]);
+        assert_eq!(flavors(9).as_primitive::<Int32Type>().values(), &[-1, -1]);
     }
 
     #[test]

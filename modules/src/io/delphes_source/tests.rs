@@ -250,3 +250,38 @@ fn the_ghost_matched_flavours_equal_fastjets() {
         assert!(parton.contains(&code), "{code}: {parton:?}");
     }
 }
+
+#[test]
+fn each_stored_jet_lists_the_kept_candidates_it_holds() {
+    let batch = read_all();
+    let jets = batch.column_by_name("fj_candidates").unwrap();
+    let jets = hh4b_framework::Nested::new::<hh4b_framework::arrow::datatypes::Int32Type>(
+        "fj_candidates",
+        jets.as_ref(),
+    )
+    .unwrap();
+    let labels = events(batch.column_by_name("part_fjlabel").unwrap().as_ref());
+    let counts = events(batch.column_by_name("fj_nparticles").unwrap().as_ref());
+    let mut listed = 0;
+    for (e, labels) in labels.iter().enumerate() {
+        let in_jets: Vec<&[i32]> = jets.objects(e).collect();
+        assert_eq!(in_jets.len(), counts[e].len(), "event {e}: a list per jet");
+        for (j, parts) in in_jets.iter().enumerate() {
+            // A candidate's label is the last jet holding it, so never an earlier one.
+            assert!(
+                parts.iter().all(|&k| labels[k as usize] >= j as f64),
+                "event {e}"
+            );
+            assert!(parts.len() as f64 <= counts[e][j], "event {e} jet {j}");
+            listed += parts.len();
+        }
+        // And every labelled candidate is in its jet's list.
+        for (k, &l) in labels.iter().enumerate() {
+            assert!(
+                l < 0.0 || in_jets[l as usize].contains(&(k as i32)),
+                "event {e}"
+            );
+        }
+    }
+    assert!(listed > 500, "{listed}");
+}
