@@ -12,7 +12,7 @@ mod sophon_jets;
 
 use hh4b_framework::harness::{configure, produce};
 use hh4b_modules::btag::SophonAK4;
-use hh4b_modules::btag::features::{JetAxis, jet_inputs, ordered_constituents};
+use hh4b_modules::btag::features::{ConstituentOrder, JetAxis, jet_inputs, ordered_constituents};
 use hh4b_onnx::{Batching, OnnxModel, SequenceItem, profile_items};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -84,7 +84,7 @@ fn print_profile(jets: &[sophon_jets::ReferenceJet], model: &std::path::Path, ba
         .filter_map(|j| {
             let parts = j.particles();
             let all: Vec<usize> = (0..parts.len()).collect();
-            let order = ordered_constituents(&parts, &all, 128);
+            let order = ordered_constituents(&parts, &all, 128, ConstituentOrder::Pt);
             let axis = JetAxis {
                 pt: j.jet.pt,
                 eta: j.jet.eta,

@@ -11,7 +11,7 @@ use hh4b_framework::arrow::array::{Array, FixedSizeListArray, Float32Array, List
 use hh4b_framework::arrow::datatypes::Float32Type;
 use hh4b_framework::harness::{configure, produce};
 use hh4b_framework::{EventBatch, Producer};
-use hh4b_modules::btag::features::{JetAxis, jet_inputs, ordered_constituents};
+use hh4b_modules::btag::features::{ConstituentOrder, JetAxis, jet_inputs, ordered_constituents};
 use hh4b_modules::btag::{SophonAK4, flavour_scores};
 use sophon_jets::{ReferenceJet, events, read_jets};
 use std::path::PathBuf;
@@ -57,7 +57,7 @@ fn features_match_the_reference_script() {
     for (n, j) in jets.iter().enumerate() {
         let parts = j.particles();
         let all: Vec<usize> = (0..parts.len()).collect();
-        let order = ordered_constituents(&parts, &all, 128);
+        let order = ordered_constituents(&parts, &all, 128, ConstituentOrder::Pt);
         assert_eq!(order, j.order, "jet {n}: constituent order");
         let axis = JetAxis {
             pt: j.jet.pt,

@@ -15,6 +15,8 @@
 //! columns, stored as f32.
 
 use hh4b_onnx::SequenceItem;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Number of particle features of SophonAK4.
@@ -104,13 +106,26 @@ pub fn wrap_phi(x: f64) -> f64 {
     d
 }
 
-/// The constituents a jet feeds the model: valid ones, hardest first, at most `max`.
+/// How a jet's constituents are ordered before they are cut to the model's maximum.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ConstituentOrder {
+    /// Hardest first, as the published helper feeds clustered jets.
+    #[default]
+    Pt,
+    /// As the jet lists them, as the paper's ntupler feeds Delphes' stored jets (NTUPLER.md
+    /// §5: their `Constituents` in stored order, not sorted).
+    Stored,
+}
+
+/// The constituents a jet feeds the model: valid ones, in `order`, at most `max`.
 ///
 /// `constituents` are indices into the event's particles; the caller has checked the range.
 pub fn ordered_constituents(
     parts: &EventParticles<'_>,
     constituents: &[usize],
     max: usize,
+    order: ConstituentOrder,
 ) -> Vec<usize> {
     let mut kept: Vec<(usize, f64)> = constituents
         .iter()
@@ -120,8 +135,10 @@ pub fn ordered_constituents(
             (pt > 0.0 && eta.abs() <= 5.0 && parts.energy[i] > 0.0).then_some((i, pt))
         })
         .collect();
-    // Stable: equal pT keeps the clustering's order, so the result is deterministic.
-    kept.sort_by(|a, b| b.1.total_cmp(&a.1));
+    if order == ConstituentOrder::Pt {
+        // Stable: equal pT keeps the clustering's order, so the result is deterministic.
+        kept.sort_by(|a, b| b.1.total_cmp(&a.1));
+    }
     kept.truncate(max);
     kept.into_iter().map(|(i, _)| i).collect()
 }
@@ -290,10 +307,18 @@ mod tests {
         let q = [0; 5];
         let parts = one_particle(&px, &zero, &zero, &e, &q, &q, &zero);
         assert_eq!(
-            ordered_constituents(&parts, &[0, 1, 2, 3, 4], 3),
+            ordered_constituents(&parts, &[0, 1, 2, 3, 4], 3, ConstituentOrder::Pt),
             vec![1, 3, 4]
         );
-        assert_eq!(ordered_constituents(&parts, &[2], 3), Vec::<usize>::new());
+        assert_eq!(
+            ordered_constituents(&parts, &[2], 3, ConstituentOrder::Pt),
+            Vec::<usize>::new()
+        );
+        // In the jet's own order: the first three valid ones as listed (2 has no pT).
+        assert_eq!(
+            ordered_constituents(&parts, &[4, 2, 0, 3, 1], 3, ConstituentOrder::Stored),
+            vec![4, 0, 3]
+        );
         let jet = JetAxis {
             pt: 1.0,
             eta: 0.0,

@@ -10,7 +10,9 @@
 //! without a valid constituent), as the paper's ntupler writes; optionally `probs`, the 32
 //! probabilities (all −1 for jets not evaluated).
 
-use super::features::{EventParticles, JetAxis, jet_inputs, ordered_constituents};
+use super::features::{
+    ConstituentOrder, EventParticles, JetAxis, jet_inputs, ordered_constituents,
+};
 use hh4b_framework::arrow::array::{ArrayRef, FixedSizeListArray, Float32Array, ListArray};
 use hh4b_framework::arrow::buffer::{OffsetBuffer, ScalarBuffer};
 use hh4b_framework::arrow::datatypes::{DataType, Field, Float32Type, Int32Type};
@@ -61,9 +63,15 @@ pub struct SophonAK4Params {
     #[serde(default = "default_model")]
     #[schemars(extend("x-path" = true))]
     pub model: PathBuf,
-    /// At most this many constituents per jet, the hardest in pT (the published helper: 128).
+    /// At most this many constituents per jet, the first in `constituent_order` (the
+    /// published helper: 128).
     #[serde(default = "default_max_constituents")]
     pub max_constituents: usize,
+    /// "pt" (the default): a jet's constituents hardest first, as the published helper feeds
+    /// clustered jets; "stored": as the jet lists them, as the paper's ntupler feeds Delphes'
+    /// stored jets (`NtupleJets` with `constituents = "jet_candidates"`).
+    #[serde(default)]
+    pub constituent_order: ConstituentOrder,
     /// Tag only the leading `n` selected jets in pT; omitted: every selected jet.
     #[serde(default)]
     pub leading: Option<usize>,
@@ -91,6 +99,7 @@ pub struct SophonAK4 {
     jets: String,
     model: Arc<OnnxModel>,
     max_constituents: usize,
+    constituent_order: ConstituentOrder,
     leading: Option<usize>,
     pt_min: f64,
     abs_eta_max: f64,
@@ -126,6 +135,7 @@ impl Configurable for SophonAK4 {
             jets: p.jets,
             model,
             max_constituents: p.max_constituents,
+            constituent_order: p.constituent_order,
             leading: p.leading,
             pt_min: p.pt_min,
             abs_eta_max: p.abs_eta_max.unwrap_or(f64::INFINITY),
@@ -257,7 +267,12 @@ impl SophonAK4 {
                     }
                     idx.push(i as usize);
                 }
-                let order = ordered_constituents(&parts, &idx, self.max_constituents);
+                let order = ordered_constituents(
+                    &parts,
+                    &idx,
+                    self.max_constituents,
+                    self.constituent_order,
+                );
                 let axis = JetAxis {
                     pt: pt[k],
                     eta: eta[k],

@@ -6,8 +6,10 @@
 //! `px, py, pz` (computed from pT, η, φ), `energy, pt, eta, phi, mass` (read), and each
 //! product of `products` that is configured: `n_constituents`, `hadron_flavour` (List<Int32>),
 //! `prob_b`, `prob_c`, `prob_l` (the SophonAK4 scores, as the `SophonAK4` producer names
-//! them), `sd_mass`, `trimmed_mass` (List<Float32>). There is no `constituents` product (an
-//! ntuple does not say which particles a jet holds), so `SophonAK4` cannot run on these jets.
+//! them), `sd_mass`, `trimmed_mass` (List<Float32>). An ntuple does not say which particles a
+//! jet holds, so there is no `constituents` product and `SophonAK4` cannot run on these jets,
+//! unless `constituents` names a column that does (DelphesSource's `jet_candidates`: per jet,
+//! its particles' indices): then `n_constituents` and `constituents` come from it.
 
 use hh4b_framework::arrow::array::ArrayRef;
 use hh4b_framework::arrow::datatypes::{ArrowPrimitiveType, DataType, Float32Type, Int32Type};
@@ -66,6 +68,11 @@ pub struct NtupleJetsParams {
     /// Default: the paper's AK4 branches (jet_nparticles, jet_hadronFlavor, jet_sophonAK4_probB/C/L).
     #[serde(default = "default_products")]
     pub products: BTreeMap<String, String>,
+    /// A List<List<Int32>> column holding, per jet, the indices of its particles in the
+    /// event's particle columns (DelphesSource's `jet_candidates`, `fj_candidates`): the
+    /// jets' `n_constituents` and `constituents` products, so that `SophonAK4` can tag them.
+    #[serde(default)]
+    pub constituents: Option<String>,
 }
 
 /// Exposes an ntuple's jets as the products of a clustering producer.
@@ -75,6 +82,8 @@ pub struct NtupleJets {
     kinematics: [String; 5],
     /// Configured extras, in `EXTRAS` order: (product, column, integer).
     extras: Vec<(&'static str, String, bool)>,
+    /// The column of the jets' particle indices, if any.
+    constituents: Option<String>,
 }
 
 impl Configurable for NtupleJets {
@@ -92,6 +101,12 @@ impl Configurable for NtupleJets {
                 )));
             }
         }
+        if let (Some(list), Some(count)) = (&p.constituents, p.products.get("n_constituents")) {
+            return Err(ModuleError::config(format!(
+                "products.n_constituents ('{count}') and constituents ('{list}') both give the \
+                 jets' constituent counts: drop one (`products = {{}}` leaves none)"
+            )));
+        }
         let extras = EXTRAS
             .iter()
             .filter_map(|&(name, int)| p.products.get(name).map(|c| (name, c.clone(), int)))
@@ -99,6 +114,7 @@ impl Configurable for NtupleJets {
         Ok(NtupleJets {
             kinematics: READ.map(|c| format!("{}{c}", p.prefix)),
             extras,
+            constituents: p.constituents,
         })
     }
 }
@@ -190,6 +206,11 @@ impl Producer for NtupleJets {
             true => ColumnSpec::numeric_list(column),
             false => ColumnSpec::exact(column, list_of(DataType::Float32)),
         }));
+        out.extend(
+            self.constituents
+                .iter()
+                .map(|c| ColumnSpec::exact(c, list_of(list_of(DataType::Int32)))),
+        );
         out
     }
 
@@ -208,6 +229,11 @@ impl Producer for NtupleJets {
             };
             ProductSpec::new(*name, list_of(item))
         }));
+        if self.constituents.is_some() {
+            let i32_list = list_of(DataType::Int32);
+            out.push(ProductSpec::new("n_constituents", i32_list.clone()));
+            out.push(ProductSpec::new("constituents", i32_list));
+        }
         out
     }
 
@@ -252,8 +278,42 @@ impl Producer for NtupleJets {
                 false => read(column)?,
             });
         }
+        if let Some(column) = &self.constituents {
+            out.extend(constituents_in_jet_order(events, column, &order)?);
+        }
         Ok(out)
     }
+}
+
+/// The `n_constituents` and `constituents` products from a column of each jet's particle
+/// indices, in the jet order; an index outside the event's particles is left to the reader of
+/// the particles (`SophonAK4` checks each against them).
+fn constituents_in_jet_order(
+    events: &EventBatch,
+    name: &str,
+    order: &[Vec<usize>],
+) -> Result<[ArrayRef; 2], ModuleError> {
+    let per_jet = events.nested::<Int32Type>(name)?;
+    let (mut counts, mut indices) = (
+        JaggedBuilder::<Int32Type>::default(),
+        JaggedBuilder::<Int32Type>::default(),
+    );
+    for (row, jets) in order.iter().enumerate() {
+        let lists: Vec<&[i32]> = per_jet.objects(row).collect();
+        if lists.len() != jets.len() {
+            return Err(ModuleError::event(
+                row,
+                format!("'{name}' has {} lists for {} jets", lists.len(), jets.len()),
+            ));
+        }
+        for &j in jets {
+            counts.push(lists[j].len() as i32);
+            lists[j].iter().for_each(|&k| indices.push(k));
+        }
+        counts.end_event();
+        indices.end_event();
+    }
+    Ok([counts.finish(), indices.finish()])
 }
 
 #[cfg(test)]
@@ -262,7 +322,7 @@ mod tests {
     use crate::io::RootSource;
     use crate::io::root_source::tests::{drain, fixture};
     use crate::trigger::{BTagCount, FourJet};
-    use hh4b_framework::harness::{BatchBuilder, configure, filter, produce};
+    use hh4b_framework::harness::{BatchBuilder, configure, filter, produce, refused};
 
     fn jets(pt: &[f32], extra: &[f32]) -> EventBatch {
         let n = pt.len();
@@ -278,6 +338,39 @@ mod tests {
 
     fn module() -> NtupleJets {
         configure("prefix = 'j_'\nproducts = { prob_b = 'j_b' }").unwrap()
+    }
+
+    #[test]
+    fn constituent_lists_follow_their_jets_into_pt_order() {
+        let m: NtupleJets =
+            configure("prefix = 'j_'\nproducts = {}\nconstituents = 'j_parts'").unwrap();
+        let mut lists = hh4b_framework::NestedBuilder::<Int32Type>::default();
+        lists.push_object([4, 0]);
+        lists.push_object([1, 2, 3]);
+        lists.end_event();
+        let mut batch = jets(&[50.0, 100.0], &[0.0, 0.0]);
+        batch.insert("j_parts", lists.finish()).unwrap();
+        let out = produce(&m, "ak4", &batch).unwrap();
+        let n = out.jagged::<Int32Type>("ak4.n_constituents").unwrap();
+        let c = out.jagged::<Int32Type>("ak4.constituents").unwrap();
+        assert_eq!(
+            (n.event(0), c.event(0)),
+            (&[3, 2][..], &[1, 2, 3, 4, 0][..])
+        );
+        // One list short of the jets is an error naming the column.
+        let mut short = hh4b_framework::NestedBuilder::<Int32Type>::default();
+        short.push_object([0]);
+        short.end_event();
+        let mut batch = jets(&[50.0, 100.0], &[0.0, 0.0]);
+        batch.insert("j_parts", short.finish()).unwrap();
+        let e = produce(&m, "ak4", &batch).unwrap_err().to_string();
+        assert!(e.contains("'j_parts' has 1 lists for 2 jets"), "{e}");
+        // Two sources of the counts are refused.
+        let e = refused::<NtupleJets>("constituents = 'j_parts'");
+        assert!(
+            e[0].contains("products.n_constituents ('jet_nparticles') and constituents"),
+            "{e:?}"
+        );
     }
 
     #[test]

@@ -285,3 +285,72 @@ fn each_stored_jet_lists_the_kept_candidates_it_holds() {
     }
     assert!(listed > 500, "{listed}");
 }
+
+#[test]
+fn sophon_on_the_stored_jets_equals_onnxruntime_on_the_ntuplers_inputs() {
+    use crate::btag::SophonAK4;
+    use crate::jets::NtupleJets;
+    use hh4b_framework::arrow::datatypes::Float32Type;
+    use hh4b_framework::harness::produce;
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/delphes/sophon_reference.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let model =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/models/sophonak4.onnx");
+    // The example's AK8 jets stand in for AK4 ones (it has none).
+    let mut s = configure::<DelphesSource>(&format!(
+        "files = [{:?}]\nprocess = 'higgs2p'\njets = 'JetPUPPIAK8'",
+        delphes()
+    ))
+    .unwrap();
+    let mut batch = hh4b_framework::EventBatch::from_record_batch(&drain(&mut s, 4));
+    let stored: NtupleJets = configure("constituents = 'jet_candidates'\nproducts = {}").unwrap();
+    let jets = produce(&stored, "stored", &batch).unwrap();
+    for name in jets.column_names() {
+        let column = jets.column(name).unwrap().clone();
+        batch.insert(name, column).unwrap();
+    }
+    // NtupleJets orders the jets by pT; the fixture keeps the branch order.
+    let pts = batch.jagged::<Float32Type>("jet_pt").unwrap();
+    let by_pt = |row: usize| {
+        let pt = pts.event(row);
+        let mut order: Vec<usize> = (0..pt.len()).collect();
+        order.sort_by(|&a, &b| pt[b].total_cmp(&pt[a]));
+        order
+    };
+    let scores = |max: usize, order: &str| {
+        let tagger: SophonAK4 = configure(&format!(
+            "jets = 'stored'\nmodel = {model:?}\nconstituent_order = '{order}'\nmax_constituents = {max}"
+        ))
+        .unwrap();
+        let out = produce(&tagger, "sophon", &batch).unwrap();
+        ["prob_b", "prob_c", "prob_l"]
+            .map(|p| events(out.column(&format!("sophon.{p}")).unwrap().as_ref()))
+    };
+    let mut worst = 0f64;
+    for (max, key) in [(128, "prob_bcl"), (16, "prob_bcl_first16")] {
+        let want: Vec<Vec<[f64; 3]>> = serde_json::from_value(want[key].clone()).unwrap();
+        let mine = scores(max, "stored");
+        for (row, want) in want.iter().enumerate() {
+            for (k, &j) in by_pt(row).iter().enumerate() {
+                for (c, column) in mine.iter().enumerate() {
+                    worst = worst.max((column[row][k] - want[j][c]).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-5, "{key}: worst difference {worst}");
+    }
+    // At 16 constituents the order matters: the hardest 16 give other scores.
+    let hardest = scores(16, "pt");
+    let first = scores(16, "stored");
+    let moved = hardest[0]
+        .iter()
+        .flatten()
+        .zip(first[0].iter().flatten())
+        .filter(|(a, b)| (*a - *b).abs() > 1e-3)
+        .count();
+    assert!(moved > 3, "{moved}");
+}
