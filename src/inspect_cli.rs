@@ -43,17 +43,34 @@ pub struct InspectArgs {
     /// Events to show.
     #[arg(short = 'n', long, default_value_t = 3)]
     events: usize,
-    /// The TTree of a ROOT file.
-    #[arg(long, default_value = "tree")]
-    tree: String,
+    /// The TTree of a ROOT file [default: `tree`, or the file's only tree (Delphes writes
+    /// `Delphes`)].
+    #[arg(long)]
+    tree: Option<String>,
 }
 
 /// `hh4b inspect ...`.
 pub fn execute(a: InspectArgs) -> Result<()> {
-    inspect(&a.file, &a.tree, a.events)
+    inspect(&a.file, a.tree.as_deref(), a.events)
 }
 
-fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
+/// The default tree of a ROOT file: the ntupler's `tree` where there is one, else the file's
+/// only tree; several others are an error that lists them.
+fn default_tree(path: &Path) -> Result<String> {
+    let names = hh4b_rootio::tree_names(path)?;
+    match names.as_slice() {
+        [only] => Ok(only.clone()),
+        _ if names.iter().any(|n| n == "tree") => Ok("tree".into()),
+        [] => bail!("{}: no TTree in this file", path.display()),
+        _ => bail!(
+            "{}: trees {}; name one with --tree",
+            path.display(),
+            names.join(", ")
+        ),
+    }
+}
+
+fn inspect(path: &Path, tree: Option<&str>, events: usize) -> Result<()> {
     let files = vec![path.display().to_string()];
     let ctx = BuildContext {
         label: "source".into(),
@@ -61,10 +78,14 @@ fn inspect(path: &Path, tree: &str, events: usize) -> Result<()> {
     };
     let mut source: Box<dyn Source> = match format_of(path)? {
         Format::Root => {
-            print_branches(&RootTree::open(path, tree)?);
+            let tree = match tree {
+                Some(t) => t.to_string(),
+                None => default_tree(path)?,
+            };
+            print_branches(&RootTree::open(path, &tree)?);
             let params = RootSourceParams {
                 files,
-                tree: tree.to_string(),
+                tree,
                 columns: None,
                 on_bad_file: Default::default(),
             };

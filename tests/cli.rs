@@ -370,14 +370,8 @@ fn the_papers_triggers_on_ntuple_jets_match_the_ntuplers_flags() {
 #[test]
 fn inspect_lists_the_members_of_delphes_collections_with_their_types() {
     let file = common::shared("data/delphes/events_delphes_higgs2p_example.root");
-    let o = hh4b(&[
-        "inspect",
-        file.to_str().unwrap(),
-        "--tree",
-        "Delphes",
-        "-n",
-        "1",
-    ]);
+    // Without --tree: the file's only tree, Delphes' `Delphes`.
+    let o = hh4b(&["inspect", file.to_str().unwrap(), "-n", "1"]);
     let t = text(&o);
     assert!(o.status.success(), "{t}");
     assert!(t.contains("tree 'Delphes', 10 entries"), "{t}");

@@ -40,7 +40,7 @@ pub mod tree;
 
 pub use error::{Result, RootError};
 pub use layout::{Element, Layout, Shape};
-pub use tree::{BranchInfo, RootTree};
+pub use tree::{BranchInfo, RootTree, tree_names};
 
 #[cfg(test)]
 mod allocations;

@@ -114,6 +114,17 @@ fn message(e: RootError) -> String {
 }
 
 #[test]
+fn a_files_trees_are_listed_once_each() {
+    assert_eq!(
+        crate::tree_names(data("codec_zlib.root")).unwrap(),
+        ["tree"]
+    );
+    assert_eq!(crate::tree_names(delphes()).unwrap(), ["Delphes"]);
+    let e = message(crate::tree_names(data("no_such.root")).unwrap_err());
+    assert!(e.contains("no_such.root: cannot open"), "{e}");
+}
+
+#[test]
 fn a_missing_tree_or_branch_is_named() {
     let e = message(RootTree::open(data("codec_zlib.root"), "events").unwrap_err());
     assert!(

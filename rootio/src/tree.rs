@@ -111,18 +111,38 @@ fn member_types(file: &File, path: &Path, records: &[Record]) -> Result<MemberTy
         .map_err(|e| RootError::file(path, format!("cannot read the streamer info: {e}")))
 }
 
+/// The names of the file's `TTree` records, each once, in the file's order.
+fn names_of_trees(records: &[Record]) -> Vec<&str> {
+    let mut names: Vec<&str> = Vec::new();
+    for r in records.iter().filter(|r| r.class == "TTree") {
+        if !names.contains(&r.name.as_str()) {
+            names.push(&r.name);
+        }
+    }
+    names
+}
+
+/// The names of the trees in the ROOT file at `path` (each once, whatever its cycles).
+pub fn tree_names(path: impl AsRef<Path>) -> Result<Vec<String>> {
+    let path = path.as_ref();
+    let file = File::open(path).map_err(|e| RootError::file(path, format!("cannot open: {e}")))?;
+    let records = records::scan(&file, path)?;
+    Ok(names_of_trees(&records)
+        .into_iter()
+        .map(str::to_string)
+        .collect())
+}
+
 /// The key of the tree: the highest cycle of that name among the file's `TTree` records.
 fn tree_record<'a>(path: &Path, records: &'a [Record], tree: &str) -> Result<&'a Record> {
-    let trees: Vec<&Record> = records.iter().filter(|r| r.class == "TTree").collect();
-    if let Some(r) = trees
+    if let Some(r) = records
         .iter()
-        .filter(|r| r.name == tree)
+        .filter(|r| r.class == "TTree" && r.name == tree)
         .max_by_key(|r| r.cycle)
     {
         return Ok(r);
     }
-    let mut names: Vec<&str> = trees.iter().map(|r| r.name.as_str()).collect();
-    names.dedup();
+    let names = names_of_trees(records);
     let hint = match names.is_empty() {
         true => " (it has no TTree at all)".to_string(),
         false => format!(" (its trees: {})", names.join(", ")),

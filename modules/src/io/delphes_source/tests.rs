@@ -286,21 +286,11 @@ fn each_stored_jet_lists_the_kept_candidates_it_holds() {
     assert!(listed > 500, "{listed}");
 }
 
-#[test]
-fn sophon_on_the_stored_jets_equals_onnxruntime_on_the_ntuplers_inputs() {
-    use crate::btag::SophonAK4;
+/// The example read with its AK8 jets standing in for AK4 ones (it has none), and those
+/// stored jets as NtupleJets makes them (label "stored", constituents from jet_candidates).
+fn stored_jets_batch() -> hh4b_framework::EventBatch {
     use crate::jets::NtupleJets;
-    use hh4b_framework::arrow::datatypes::Float32Type;
     use hh4b_framework::harness::produce;
-    let text = std::fs::read_to_string(format!(
-        "{}/tests/fixtures/delphes/sophon_reference.json",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap();
-    let want: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let model =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/models/sophonak4.onnx");
-    // The example's AK8 jets stand in for AK4 ones (it has none).
     let mut s = configure::<DelphesSource>(&format!(
         "files = [{:?}]\nprocess = 'higgs2p'\njets = 'JetPUPPIAK8'",
         delphes()
@@ -313,29 +303,69 @@ fn sophon_on_the_stored_jets_equals_onnxruntime_on_the_ntuplers_inputs() {
         let column = jets.column(name).unwrap().clone();
         batch.insert(name, column).unwrap();
     }
-    // NtupleJets orders the jets by pT; the fixture keeps the branch order.
+    batch
+}
+
+/// Each event's stored jets by decreasing pT, as indices into the branch order (NtupleJets
+/// orders its jets by pT; the fixtures keep the branch order).
+fn branch_order_by_pt(batch: &hh4b_framework::EventBatch) -> Vec<Vec<usize>> {
+    use hh4b_framework::arrow::datatypes::Float32Type;
     let pts = batch.jagged::<Float32Type>("jet_pt").unwrap();
-    let by_pt = |row: usize| {
-        let pt = pts.event(row);
-        let mut order: Vec<usize> = (0..pt.len()).collect();
-        order.sort_by(|&a, &b| pt[b].total_cmp(&pt[a]));
-        order
-    };
+    (0..batch.num_rows())
+        .map(|row| {
+            let pt = pts.event(row);
+            let mut order: Vec<usize> = (0..pt.len()).collect();
+            order.sort_by(|&a, &b| pt[b].total_cmp(&pt[a]));
+            order
+        })
+        .collect()
+}
+
+/// onnxruntime's scores (b, c, light) of each stored jet, in branch order, from the fixture of
+/// `modules/scripts/delphes_sophon_reference.py`; `key` picks the constituents fed.
+fn reference_scores(key: &str) -> Vec<Vec<[f64; 3]>> {
+    let text = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/delphes/sophon_reference.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap();
+    serde_json::from_value(want[key].clone()).unwrap()
+}
+
+/// SophonAK4 (the published model) on the stored jets, as `sophon.prob_*` beside `batch`.
+fn tag_stored_jets(
+    batch: &hh4b_framework::EventBatch,
+    label: &str,
+    max_constituents: usize,
+    order: &str,
+) -> hh4b_framework::EventBatch {
+    use crate::btag::SophonAK4;
+    use hh4b_framework::harness::produce;
+    let model =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/models/sophonak4.onnx");
+    let tagger: SophonAK4 = configure(&format!(
+        "jets = 'stored'\nmodel = {model:?}\nconstituent_order = '{order}'\nmax_constituents = {max_constituents}"
+    ))
+    .unwrap();
+    produce(&tagger, label, batch).unwrap()
+}
+
+#[test]
+fn sophon_on_the_stored_jets_equals_onnxruntime_on_the_ntuplers_inputs() {
+    let batch = stored_jets_batch();
+    let by_pt = branch_order_by_pt(&batch);
     let scores = |max: usize, order: &str| {
-        let tagger: SophonAK4 = configure(&format!(
-            "jets = 'stored'\nmodel = {model:?}\nconstituent_order = '{order}'\nmax_constituents = {max}"
-        ))
-        .unwrap();
-        let out = produce(&tagger, "sophon", &batch).unwrap();
+        let out = tag_stored_jets(&batch, "sophon", max, order);
         ["prob_b", "prob_c", "prob_l"]
             .map(|p| events(out.column(&format!("sophon.{p}")).unwrap().as_ref()))
     };
     let mut worst = 0f64;
     for (max, key) in [(128, "prob_bcl"), (16, "prob_bcl_first16")] {
-        let want: Vec<Vec<[f64; 3]>> = serde_json::from_value(want[key].clone()).unwrap();
+        let want = reference_scores(key);
         let mine = scores(max, "stored");
         for (row, want) in want.iter().enumerate() {
-            for (k, &j) in by_pt(row).iter().enumerate() {
+            for (k, &j) in by_pt[row].iter().enumerate() {
                 for (c, column) in mine.iter().enumerate() {
                     worst = worst.max((column[row][k] - want[j][c]).abs());
                 }
@@ -353,4 +383,57 @@ fn sophon_on_the_stored_jets_equals_onnxruntime_on_the_ntuplers_inputs() {
         .filter(|(a, b)| (*a - *b).abs() > 1e-3)
         .count();
     assert!(moved > 3, "{moved}");
+}
+
+/// The ntupler's pass_* flags come from its stored jets and their scores: the config of
+/// README.md "Real inputs" (FourJet and BTagCount on `stored`, scored by `stored_sophon`)
+/// decides each event as the thresholds say on the branch values and onnxruntime's scores.
+#[test]
+fn the_triggers_run_on_the_stored_jets_and_their_scores() {
+    use crate::trigger::{BTagCount, FourJet};
+    use hh4b_framework::arrow::datatypes::Float32Type;
+    use hh4b_framework::harness::filter;
+    let mut batch = stored_jets_batch();
+    let tags = tag_stored_jets(&batch, "stored_sophon", 128, "stored");
+    let prob_b = tags.column("stored_sophon.prob_b").unwrap().clone();
+    batch.insert("stored_sophon.prob_b", prob_b).unwrap();
+    // Thresholds for this boosted sample's two TeV-scale jets, so that both outcomes occur.
+    let four_jet: FourJet =
+        configure("jets = 'stored'\nleading_pt_min = [1500.0, 1300.0]\nht_min = 3000.0").unwrap();
+    let two_b: BTagCount = configure(
+        "jets = 'stored'\nscore = 'stored_sophon.prob_b'\nn_leading = 2\nmin_count = 1\nscore_min = 0.05",
+    )
+    .unwrap();
+    let (passed_jets, passed_tags) = (
+        filter(&four_jet, &batch).unwrap(),
+        filter(&two_b, &batch).unwrap(),
+    );
+    // The same decisions from the branches (pT > 30 GeV, |eta| < 2.5) and the reference scores.
+    let (pts, etas) = (
+        batch.jagged::<Float32Type>("jet_pt").unwrap(),
+        batch.jagged::<Float32Type>("jet_eta").unwrap(),
+    );
+    let want_b = reference_scores("prob_bcl");
+    for (row, order) in branch_order_by_pt(&batch).iter().enumerate() {
+        let (pt, eta) = (pts.event(row), etas.event(row));
+        let selected: Vec<usize> = order
+            .iter()
+            .copied()
+            .filter(|&j| pt[j] > 30.0 && eta[j].abs() < 2.5)
+            .collect();
+        let ht: f64 = selected.iter().map(|&j| pt[j] as f64).sum();
+        let jets = selected.len() >= 2 && pt[selected[0]] > 1500.0 && pt[selected[1]] > 1300.0;
+        let tagged = selected
+            .iter()
+            .take(2)
+            .filter(|&&j| want_b[row][j][0] > 0.05);
+        assert_eq!(passed_jets[row], jets && ht > 3000.0, "event {row}");
+        assert_eq!(passed_tags[row], tagged.count() >= 1, "event {row}");
+    }
+    for decisions in [&passed_jets, &passed_tags] {
+        assert!(
+            decisions.contains(&true) && decisions.contains(&false),
+            "{decisions:?}"
+        );
+    }
 }
