@@ -2,7 +2,8 @@
 """The learning curve of the toy ParT trainings from their logs (train_part.py's validation
 lines): held-out mass resolution, median mass shift, AUCs of D and the particle losses
 against the events seen, one line per seed; a change of head (`init_from`, dotted) and of
-the training data (its files, dashed: the held-out events change with them) are marked.
+the training data (its files or, since 2026-12-22, its events' fingerprint, dashed: the
+held-out events change with them) are marked.
 
     .venv/bin/python training/plot_learning_curve.py models/part_toy_seed1.log.jsonl \
         models/part_toy_seed2.log.jsonl --out models/part_toy_learning_curve.png
@@ -46,7 +47,10 @@ def main():
             ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:.0f}"))
             ax.grid(alpha=0.3)
         for i in range(1, len(lines)):
-            for key, style in (("init_from", ":"), ("data", "--")):
+            for key, style in (("init_from", ":"), ("data", "--"), ("data_fingerprint", "--")):
+                # Logs before 2026-12-22 carry no fingerprint: its first appearance is no change.
+                if key == "data_fingerprint" and key not in lines[i - 1]:
+                    continue
                 if lines[i].get(key) != lines[i - 1].get(key):
                     for ax in axes.flat:
                         ax.axvline(lines[i - 1]["events_seen"], color="grey", ls=style, lw=1)

@@ -24,6 +24,7 @@ advance, so that every later run can add to the same model.
 
 import argparse
 import glob
+import hashlib
 import json
 import math
 import os
@@ -75,6 +76,11 @@ class TrainingData:
                 for k in self.KEYS:
                     parts[k].append(z[k])
         a = {k: torch.from_numpy(np.concatenate(v)) for k, v in parts.items()}
+        # Which events these are (regenerated files keep their names; fresh seeds change this).
+        digest = hashlib.sha1()
+        for k in ("truth_label", "gen_higgs1_mass", "gen_higgs2_mass"):
+            digest.update(a[k].numpy().tobytes())
+        self.fingerprint = digest.hexdigest()[:12]
         a["particle_truth"] = a["particle_truth"].long()
         a["particle_boson"] = a["particle_boson"].long()
         n = len(a["truth_label"])
@@ -275,6 +281,7 @@ def train(args):
                    "seed": args.seed, "args": vars(args)})
 
     run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
+           "data_events": data.n_train + len(data.val["truth_label"]), "data_fingerprint": data.fingerprint,
            "init_from": args.init_from and Path(args.init_from).name,
            "threads": args.threads, "device": device_name(device), **provenance()}
     t_start = last_ckpt = last_val = time.time()
