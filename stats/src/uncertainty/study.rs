@@ -262,6 +262,37 @@ impl UncertaintyStudy {
             };
             return Err(invalid(origin, message.into()));
         };
+        let problems = self.input_problems(&yields, &zz_shape, &qcd_shape);
+        if !problems.is_empty() {
+            return Err(invalid(origin, problems.join("; ")));
+        }
+        let r = &self.region;
+        let windows = [self.windows.zz, self.windows.hh];
+        let zz = integrate(|x, y| zz_shape.density(x, y), r, &windows);
+        let qcd = integrate(|x, y| qcd_shape.symmetric_value(x, y), r, &windows);
+        let problems = self.integral_problems(&zz, &qcd);
+        if !problems.is_empty() {
+            return Err(invalid(origin, problems.join("; ")));
+        }
+        let expected_in_fit = match yields.counted_in {
+            CountedIn::Square => [
+                yields.zz * zz.fit / zz.square,
+                yields.qcd * qcd.fit / qcd.square,
+            ],
+            CountedIn::Fit => [yields.zz, yields.qcd],
+        };
+        Ok(PreparedStudy {
+            region: self.region.clone(),
+            zz_shape,
+            qcd_shape,
+            expected_in_fit,
+            zz,
+            qcd,
+        })
+    }
+
+    /// What is wrong with the region, the yields, the shapes' parameters and the toy count.
+    fn input_problems(&self, yields: &Yields, z: &ZzShape, qcd_shape: &Background) -> Vec<String> {
         let mut problems = Vec::new();
         let r = &self.region;
         if !(r.min.is_finite() && r.max.is_finite() && r.min > 0.0 && r.max > r.min) {
@@ -270,13 +301,9 @@ impl UncertaintyStudy {
                 r.min, r.max
             ));
         }
-        for (name, value) in [("yields.zz", yields.zz), ("yields.qcd", yields.qcd)] {
-            if !(value.is_finite() && value > 0.0) {
-                problems.push(format!("{name} = {value} must be finite and > 0"));
-            }
-        }
-        let z = &zz_shape;
         for (name, value) in [
+            ("yields.zz", yields.zz),
+            ("yields.qcd", yields.qcd),
             ("zz_shape.sigma_along", z.sigma_along),
             ("zz_shape.sigma_across", z.sigma_across),
         ] {
@@ -303,12 +330,12 @@ impl UncertaintyStudy {
                 self.toys.count
             ));
         }
-        if !problems.is_empty() {
-            return Err(invalid(origin, problems.join("; ")));
-        }
-        let windows = [self.windows.zz, self.windows.hh];
-        let zz = integrate(|x, y| zz_shape.density(x, y), r, &windows);
-        let qcd = integrate(|x, y| qcd_shape.symmetric_value(x, y), r, &windows);
+        problems
+    }
+
+    /// What is wrong with the shapes over the square, the fit region and the windows.
+    fn integral_problems(&self, zz: &Integrals, qcd: &Integrals) -> Vec<String> {
+        let mut problems = Vec::new();
         let (low, x, y) = qcd.min_in_square;
         if !(low > 0.0) {
             problems.push(format!(
@@ -316,7 +343,7 @@ impl UncertaintyStudy {
                  whole square"
             ));
         }
-        for (name, i) in [("ZZ", &zz), ("QCD", &qcd)] {
+        for (name, i) in [("ZZ", zz), ("QCD", qcd)] {
             if !(i.fit > 0.0) {
                 problems.push(format!(
                     "the {name} shape has nothing in the fit region (are the masks covering it?)"
@@ -324,6 +351,7 @@ impl UncertaintyStudy {
             }
         }
         // An empty window would make every fitted window yield 0 and its spread 0/0.
+        let r = &self.region;
         for (name, window, shape, held) in [
             ("zz", self.windows.zz, "ZZ", zz.windows[0]),
             ("hh", self.windows.hh, "QCD", qcd.windows[1]),
@@ -336,24 +364,7 @@ impl UncertaintyStudy {
                 ));
             }
         }
-        if !problems.is_empty() {
-            return Err(invalid(origin, problems.join("; ")));
-        }
-        let expected_in_fit = match yields.counted_in {
-            CountedIn::Square => [
-                yields.zz * zz.fit / zz.square,
-                yields.qcd * qcd.fit / qcd.square,
-            ],
-            CountedIn::Fit => [yields.zz, yields.qcd],
-        };
-        Ok(PreparedStudy {
-            region: self.region.clone(),
-            zz_shape,
-            qcd_shape,
-            expected_in_fit,
-            zz,
-            qcd,
-        })
+        problems
     }
 }
 
