@@ -12,8 +12,8 @@ use hh4b_stats::uncertainty::{
     fit_qcd_shape, fit_zz_shape,
 };
 use hh4b_stats::{
-    CountingLikelihood, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel, YieldTable,
-    asimov_significance_rel, scan_kl,
+    CountingLikelihood, Interval, NuisanceTreatment, Scan, ScanConfig, Scheme, SignalModel,
+    YieldTable, asimov_significance_rel, scan_kl,
 };
 use hh4b_yields::{Catalog, SampleSet, mass_points};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -136,25 +136,7 @@ pub fn execute(command: StatsCommand) -> Result<()> {
                 }
                 None => (sig_unc, bkg_unc),
             };
-            let base = match &scheme {
-                Some(name) => match table.scheme(name) {
-                    Some(s) => s.clone(),
-                    None => {
-                        let known: Vec<&str> =
-                            table.scheme.iter().map(|s| s.name.as_str()).collect();
-                        bail!(
-                            "{}: no scheme '{name}' (known: {})",
-                            yields.display(),
-                            known.join(", ")
-                        )
-                    }
-                },
-                None => Scheme {
-                    name: "custom".into(),
-                    signal: 0.0,
-                    background: 0.0,
-                },
-            };
+            let base = base_scheme(&table, scheme.as_deref(), &yields)?;
             let scheme = Scheme {
                 name: base.name,
                 signal: sig_unc.unwrap_or(base.signal),
@@ -167,23 +149,7 @@ pub fn execute(command: StatsCommand) -> Result<()> {
                 ..ScanConfig::default()
             };
             let scan = scan_scheme(&table, &scheme, &grid)?;
-            let brackets: Vec<String> = scan
-                .intervals
-                .iter()
-                .map(|i| {
-                    let lo = if i.low_open {
-                        format!("<{:.3}", i.low)
-                    } else {
-                        format!("{:.3}", i.low)
-                    };
-                    let hi = if i.high_open {
-                        format!(">{:.3}", i.high)
-                    } else {
-                        format!("{:.3}", i.high)
-                    };
-                    format!("[{lo}, {hi}]")
-                })
-                .collect();
+            let brackets: Vec<String> = scan.intervals.iter().map(interval_text).collect();
             println!(
                 "# signal unc {:.3}, background unc {:.3}, {} points over [{low}, {high}]",
                 scheme.signal, scheme.background, points
@@ -197,6 +163,36 @@ pub fn execute(command: StatsCommand) -> Result<()> {
         StatsCommand::Uncertainty(args) => uncertainty(&args)?,
     }
     Ok(())
+}
+
+/// The yields file's scheme `name`, or with none named a "custom" one of no uncertainties
+/// (the command line's own then set them).
+fn base_scheme(table: &YieldTable, name: Option<&str>, yields: &Path) -> Result<Scheme> {
+    let Some(name) = name else {
+        return Ok(Scheme {
+            name: "custom".into(),
+            signal: 0.0,
+            background: 0.0,
+        });
+    };
+    match table.scheme(name) {
+        Some(s) => Ok(s.clone()),
+        None => {
+            let known: Vec<&str> = table.scheme.iter().map(|s| s.name.as_str()).collect();
+            bail!(
+                "{}: no scheme '{name}' (known: {})",
+                yields.display(),
+                known.join(", ")
+            )
+        }
+    }
+}
+
+/// `[low, high]` to three decimals, an end beyond the scan range marked `<` or `>`.
+fn interval_text(i: &Interval) -> String {
+    let lo = if i.low_open { "<" } else { "" };
+    let hi = if i.high_open { ">" } else { "" };
+    format!("[{lo}{:.3}, {hi}{:.3}]", i.low, i.high)
 }
 
 /// The study of `path` run quietly with its own seed and `toys` toys (default: its own
