@@ -150,33 +150,7 @@ pub fn scan(catalog: &Catalog, request: &ScanRequest) -> Result<ScanResult> {
         return Err(YieldsError::Result("no thresholds to scan".into()));
     }
     thresholds.sort_by(f64::total_cmp);
-    let loose = request
-        .loose
-        .as_ref()
-        .map_or("FALSE".to_string(), |l| format!("({})", l.window));
-    let selection = request
-        .selection
-        .as_ref()
-        .map_or(String::new(), |s| format!("({s}) AND "));
-    let query = format!(
-        "SELECT process, is_signal, CAST({score} AS DOUBLE) AS score, CAST(weight AS DOUBLE) AS weight, \
-         COALESCE({region}, FALSE) AS in_region, COALESCE({loose}, FALSE) AS in_loose \
-         FROM {table} WHERE {selection}(COALESCE({region}, FALSE) OR COALESCE({loose}, FALSE))",
-        score = request.score,
-        region = request.region,
-        table = request.table,
-    );
-    let result = catalog.sql("working-point scan", &query)?;
-    let mut processes: Vec<(String, bool, Vec<Row>)> = Vec::new();
-    for_each_row(&result, |process, is_signal, row| {
-        match processes.iter_mut().find(|p| p.0 == process) {
-            Some(p) => p.2.push(row),
-            None => processes.push((process.to_string(), is_signal, vec![row])),
-        }
-        Ok(())
-    })?;
-    // Rows arrive in no fixed order: signal first, then by name, so every run reads the same.
-    processes.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    let processes = rows_by_process(&catalog.sql("working-point scan", &scan_query(request))?)?;
     let mut transfer = None;
     let mut scans = Vec::new();
     for (name, is_signal, rows) in processes {
@@ -231,6 +205,42 @@ pub fn scan(catalog: &Catalog, request: &ScanRequest) -> Result<ScanResult> {
         best,
         transfer,
     })
+}
+
+/// The query of a scan: each event of the selection in the region or the loose window, with
+/// its process, score, weight and which of the two it is in.
+fn scan_query(request: &ScanRequest) -> String {
+    let loose = request
+        .loose
+        .as_ref()
+        .map_or("FALSE".to_string(), |l| format!("({})", l.window));
+    let selection = request
+        .selection
+        .as_ref()
+        .map_or(String::new(), |s| format!("({s}) AND "));
+    format!(
+        "SELECT process, is_signal, CAST({score} AS DOUBLE) AS score, CAST(weight AS DOUBLE) AS weight, \
+         COALESCE({region}, FALSE) AS in_region, COALESCE({loose}, FALSE) AS in_loose \
+         FROM {table} WHERE {selection}(COALESCE({region}, FALSE) OR COALESCE({loose}, FALSE))",
+        score = request.score,
+        region = request.region,
+        table = request.table,
+    )
+}
+
+/// The query's rows grouped by process: (name, is_signal, rows), signal first, then by name.
+fn rows_by_process(result: &QueryResult) -> Result<Vec<(String, bool, Vec<Row>)>> {
+    let mut processes: Vec<(String, bool, Vec<Row>)> = Vec::new();
+    for_each_row(result, |process, is_signal, row| {
+        match processes.iter_mut().find(|p| p.0 == process) {
+            Some(p) => p.2.push(row),
+            None => processes.push((process.to_string(), is_signal, vec![row])),
+        }
+        Ok(())
+    })?;
+    // Rows arrive in no fixed order: sorted, every run reads the same.
+    processes.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+    Ok(processes)
 }
 
 /// Draws the scan: yields per process and the summed s and b (top, log), and Z_A (bottom)
