@@ -312,17 +312,10 @@ mod tests {
         }
 
         fn record(&self) -> GenRecord<'_> {
-            let [pid, status, m1, m2, d1, d2, charge] = self.i32s.each_ref().map(Vec::as_slice);
-            GenRecord {
-                pid,
-                status,
-                m1,
-                m2,
-                d1,
-                d2,
-                charge,
-                f32: self.f32s.each_ref().map(Vec::as_slice),
-            }
+            GenRecord::from_columns(
+                self.i32s.each_ref().map(Vec::as_slice),
+                self.f32s.each_ref().map(Vec::as_slice),
+            )
         }
     }
 

@@ -633,7 +633,16 @@ pub(super) struct GenRecord<'a> {
 
 impl<'a> GenRecord<'a> {
     fn of(inputs: &'a Inputs, row: usize) -> Self {
-        let [pid, status, m1, m2, d1, d2, charge] = inputs.gen_i32.map(|c| c.event(row));
+        Self::from_columns(
+            inputs.gen_i32.map(|c| c.event(row)),
+            inputs.gen_f32.map(|c| c.event(row)),
+        )
+    }
+
+    /// A record from its integer columns (PID, Status, M1, M2, D1, D2, Charge) and its float
+    /// ones (Px, Py, Pz, E, PT, Eta, Phi, Mass).
+    pub(super) fn from_columns(i32s: [&'a [i32]; 7], f32: [&'a [f32]; 8]) -> Self {
+        let [pid, status, m1, m2, d1, d2, charge] = i32s;
         GenRecord {
             pid,
             status,
@@ -642,7 +651,7 @@ impl<'a> GenRecord<'a> {
             d1,
             d2,
             charge,
-            f32: inputs.gen_f32.map(|c| c.event(row)),
+            f32,
         }
     }
 
