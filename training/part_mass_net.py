@@ -47,6 +47,7 @@ from weaver.nn.model.ParticleTransformer import ParticleTransformer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from export_part import TOY  # noqa: E402
+from fused_pair_embed import use_fused_pair_embed  # noqa: E402
 
 N_CELLS = 16
 CELL_EDGES = [40.0 + 10.0 * k for k in range(N_CELLS + 1)]
@@ -109,9 +110,10 @@ class MassParT(nn.Module):
     """ParT backbone, event head, particle head and mass readout (see the module docs).
 
     `forward` returns the log of the 138 probabilities and the particle logits (training);
-    `ExportedMassParT` wraps it for ONNX (probabilities only)."""
+    `ExportedMassParT` wraps it for ONNX (probabilities only). `fused_pairs`: the pair
+    embedding's training passes on a CPU in training/pair_embed.c (False: weaver's code)."""
 
-    def __init__(self, n_features=19, min_sigma_gev=2.0, for_inference=False):
+    def __init__(self, n_features=19, min_sigma_gev=2.0, for_inference=False, fused_pairs=True):
         super().__init__()
         no_dropout = {"dropout": 0.0, "attn_dropout": 0.0, "activation_dropout": 0.0}
         self.part = ParticleTransformer(
@@ -124,7 +126,9 @@ class MassParT(nn.Module):
             **TOY,
         )
         if not for_inference:
-            channels_last_pair_mlp(self.part.pair_embed)
+            channels_last_pair_mlp(self.part.pair_embed)  # eval mode and GPUs
+            if fused_pairs:
+                use_fused_pair_embed(self.part.pair_embed)  # training on a CPU
         embed = TOY["embed_dims"][-1]
         self.head_norm = nn.LayerNorm(embed)
         self.boson_head = nn.Linear(embed, 1)

@@ -23,6 +23,7 @@ advance, so that every later run can add to the same model.
 """
 
 import argparse
+import gc
 import glob
 import hashlib
 import json
@@ -36,6 +37,20 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(HERE))
+
+
+# glibc returns freed blocks above 128 kB (up to 32 MB as it adapts) to the system, and a
+# training step frees and reallocates tens of MB of tensors: on the VMs a fresh page costs
+# microseconds, which was about a tenth of a step. These keep freed memory in the process.
+MALLOC_TUNABLES = "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967296"
+
+
+def keep_freed_memory():
+    """Restarts this interpreter with MALLOC_TUNABLES unless it already runs with them (glibc
+    reads them at start only). Call it first, before torch is imported."""
+    if sys.platform == "linux" and MALLOC_TUNABLES not in os.environ.get("GLIBC_TUNABLES", ""):
+        tunables = ":".join(t for t in (os.environ.get("GLIBC_TUNABLES"), MALLOC_TUNABLES) if t)
+        os.execve(sys.executable, [sys.executable, *sys.argv], {**os.environ, "GLIBC_TUNABLES": tunables})
 
 
 def set_threads(n):
@@ -124,6 +139,60 @@ def losses(model, batch, particle_weight):
     part = particle_loss(heads, batch["particle_truth"], batch["pf_vectors"], batch["pf_mask"])
     part = part + pairing_loss(readout[1], readout[2], batch["particle_boson"], batch["pf_vectors"])
     return nll, particle_weight * part * signal, log_probs, heads, readout
+
+
+def optimizer(model, lr):
+    """AdamW, weight decay 0.01 on the weight matrices only; one fused kernel for all parameters
+    (the per-parameter loop was a few ms of every step on a CPU)."""
+    import torch
+
+    decay, no_decay = [], []
+    for name, p in model.named_parameters():
+        (no_decay if name in model.no_weight_decay() or p.ndim < 2 else decay).append(p)
+    groups = [{"params": decay, "weight_decay": 0.01}, {"params": no_decay, "weight_decay": 0.0}]
+    return torch.optim.AdamW(groups, lr=lr, fused=True)
+
+
+def load_optimizer(opt, saved):
+    """The saved optimizer state, run by the fused kernel whatever the checkpoint's run used."""
+    opt.load_state_dict(saved)
+    for group in opt.param_groups:
+        group["fused"], group["foreach"] = True, None
+
+
+class TrainingStep:
+    """One step of train(): the losses, AdamW with the gradient norm clipped at 5, then the
+    moving average of the weights (its decay grows to `ema_decay` over the first steps, so that
+    the weights it starts from are soon forgotten). training/bench_part_training.py times this,
+    so that the benchmark runs what the training runs."""
+
+    def __init__(self, model, ema, opt, particle_weight, ema_decay):
+        self.model, self.opt = model, opt
+        self.particle_weight, self.ema_decay = particle_weight, ema_decay
+        pairs = list(zip(ema.state_dict().values(), model.state_dict().values()))
+        self.ema_floats = [e for e, _ in pairs if e.dtype.is_floating_point]
+        self.model_floats = [m for e, m in pairs if e.dtype.is_floating_point]
+        self.ema_others = [(e, m) for e, m in pairs if not e.dtype.is_floating_point]
+
+    def __call__(self, batch, weights, lr, step):
+        """Returns the batch's per-event losses (nll, particle)."""
+        import torch
+
+        nll, part, *_ = losses(self.model, batch, self.particle_weight)
+        loss = (weights * (nll + part)).mean()
+        for group in self.opt.param_groups:
+            group["lr"] = lr
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), 5.0)
+        self.opt.step()
+        decay = min(self.ema_decay, (1 + step) / (10 + step))
+        with torch.no_grad():
+            torch._foreach_mul_(self.ema_floats, decay)
+            torch._foreach_add_(self.ema_floats, self.model_floats, alpha=1 - decay)
+            for e, m in self.ema_others:
+                e.copy_(m)
+        return nll, part
 
 
 def validate(model, data, max_events=4000):
@@ -248,15 +317,12 @@ def train(args):
         torch.backends.cudnn.allow_tf32 = True
     model = MassParT().to(device)
     ema = MassParT().to(device)
-    decay, no_decay = [], []
-    for name, p in model.named_parameters():
-        (no_decay if name in model.no_weight_decay() or p.ndim < 2 else decay).append(p)
-    opt = torch.optim.AdamW([{"params": decay, "weight_decay": 0.01}, {"params": no_decay, "weight_decay": 0.0}], lr=args.lr)
+    opt = optimizer(model, args.lr)
     step, events = 0, 0
     if state:
         model.load_state_dict(state["model"])
         ema.load_state_dict(state["ema"])
-        opt.load_state_dict(state["optimizer"])
+        load_optimizer(opt, state["optimizer"])
         step, events = state["step"], state["events_seen"]
         torch.set_rng_state(state["rng"])
         print(f"resumed {ckpt.path.name}: step {step}, {events} events seen")
@@ -283,7 +349,11 @@ def train(args):
     run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
            "data_events": data.n_train + len(data.val["truth_label"]), "data_fingerprint": data.fingerprint,
            "init_from": args.init_from and Path(args.init_from).name,
-           "threads": args.threads, "device": device_name(device), **provenance()}
+           "threads": args.threads, "device": device_name(device),
+           "pair_embed": "pair_embed.c" if device.type == "cpu" else "weaver", **provenance()}
+    train_step = TrainingStep(model, ema, opt, args.particle_weight, args.ema_decay)
+    # the model and the data are here to stay: the collector need not walk them again
+    gc.freeze()
     t_start = last_ckpt = last_val = time.time()
     t_steps, n_steps = 0.0, 0
     running = {"nll": 0.0, "particle": 0.0, "n": 0}
@@ -292,23 +362,7 @@ def train(args):
         t0 = time.time()
         idx = torch.randint(data.n_train, (args.batch_size,))
         batch, w = data.batch(idx)
-        nll, part, *_ = losses(model, batch, args.particle_weight)
-        loss = (w * (nll + part)).mean()
-        for g in opt.param_groups:
-            g["lr"] = args.lr * min(1.0, (step + 1) / 200)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
-        opt.step()
-        # the average's decay grows to --ema-decay over the first steps, so that the weights
-        # it starts from are soon forgotten
-        ema_decay = min(args.ema_decay, (1 + step) / (10 + step))
-        with torch.no_grad():
-            for pe, pm in zip(ema.state_dict().values(), model.state_dict().values()):
-                if pe.dtype.is_floating_point:
-                    pe.mul_(ema_decay).add_(pm, alpha=1 - ema_decay)
-                else:
-                    pe.copy_(pm)
+        nll, part = train_step(batch, w, args.lr * min(1.0, (step + 1) / 200), step)
         step += 1
         events += args.batch_size
         t_steps += time.time() - t0
@@ -363,6 +417,7 @@ def export(args):
 
 
 def main():
+    keep_freed_memory()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, required=True)
     ap.add_argument("--data", default="/tmp/hh4b-train/part3")
