@@ -59,6 +59,11 @@ def library():
         try:
             subprocess.run([cc, *FLAGS, str(SOURCE), "-o", tmp.name, "-lm"], check=True)
             os.replace(tmp.name, path)
+        except (OSError, subprocess.CalledProcessError) as e:
+            raise RuntimeError(
+                f"could not compile {SOURCE.name} with `{cc}` ({e}): training on a CPU needs a C compiler "
+                "(set CC), or MassParT(fused_pairs=False) for weaver's slower code"
+            ) from e
         finally:
             if os.path.exists(tmp.name):
                 os.unlink(tmp.name)

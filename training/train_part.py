@@ -279,11 +279,15 @@ def provenance():
 
 
 class Checkpoint:
-    """models/part_toy_seedSEED.ckpt.pt: everything a later run needs to go on."""
+    """models/NAME.ckpt.pt (NAME: part_toy_seedSEED unless --name says otherwise): everything a
+    later run needs to go on; models/NAME.log.jsonl its validation log."""
 
-    def __init__(self, seed):
-        self.path = REPO / "models" / f"part_toy_seed{seed}.ckpt.pt"
-        self.log = REPO / "models" / f"part_toy_seed{seed}.log.jsonl"
+    def __init__(self, args):
+        name = args.name or f"part_toy_seed{args.seed}"
+        self.path = REPO / "models" / f"{name}.ckpt.pt"
+        self.log = REPO / "models" / f"{name}.log.jsonl"
+        self.onnx = REPO / "models" / f"{name}.onnx"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
 
     def load(self):
         import torch
@@ -307,7 +311,7 @@ def train(args):
 
     from part_mass_net import MassParT
 
-    ckpt = Checkpoint(args.seed)
+    ckpt = Checkpoint(args)
     state = ckpt.load()
     torch.manual_seed(args.seed)
     device = torch.device(args.device)
@@ -348,7 +352,7 @@ def train(args):
 
     run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
            "data_events": data.n_train + len(data.val["truth_label"]), "data_fingerprint": data.fingerprint,
-           "init_from": args.init_from and Path(args.init_from).name,
+           "init_from": args.init_from and Path(args.init_from).name, "particle_weight": args.particle_weight,
            "threads": args.threads, "device": device_name(device),
            "pair_embed": "pair_embed.c" if device.type == "cpu" else "weaver", **provenance()}
     train_step = TrainingStep(model, ema, opt, args.particle_weight, args.ema_decay)
@@ -393,13 +397,14 @@ def export(args):
     from export_part import export_onnx
     from part_mass_net import ExportedMassParT, MassParT
 
-    state = Checkpoint(args.seed).load()
+    ckpt = Checkpoint(args)
+    state = ckpt.load()
     if state is None:
         sys.exit(f"no checkpoint for seed {args.seed}: train first")
     model = ExportedMassParT(MassParT(for_inference=True))
     model.model.load_state_dict(state["ema"])
     model.eval()
-    out = REPO / "models" / f"part_toy_seed{args.seed}.onnx"
+    out = ckpt.onnx
     torch.manual_seed(0)
     export_onnx(model, out, 19)
     sess = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
@@ -420,6 +425,8 @@ def main():
     keep_freed_memory()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, required=True)
+    ap.add_argument("--name", help="the checkpoint and log under models/ (default part_toy_seedSEED; e.g. "
+                    "ablation/event_label_only for runs that must not touch the committed models)")
     ap.add_argument("--data", default="/tmp/hh4b-train/part3")
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--batch-size", type=int, default=128)
