@@ -113,8 +113,9 @@ class MassParT(nn.Module):
     `ExportedMassParT` wraps it for ONNX (probabilities only). `fused_pairs`: the pair
     embedding's training passes on a CPU in training/pair_embed.c (False: weaver's code)."""
 
-    def __init__(self, n_features=19, min_sigma_gev=2.0, for_inference=False, fused_pairs=True):
+    def __init__(self, n_features=19, min_sigma_gev=2.0, for_inference=False, fused_pairs=True, log_space_cells=False):
         super().__init__()
+        self.log_space_cells = log_space_cells
         no_dropout = {"dropout": 0.0, "attn_dropout": 0.0, "activation_dropout": 0.0}
         self.part = ParticleTransformer(
             input_dim=n_features,
@@ -220,8 +221,33 @@ class MassParT(nn.Module):
         x = torch.stack([lo / 100.0, hi / 100.0, ordered[0] / 100.0, ordered[2] / 100.0, ordered[1], ordered[3]], dim=2)
         return m, torch.log_softmax(self.pairing_head(x)[..., 0], dim=1)
 
+    def log_cell_probabilities(self, mass):
+        """[N] masses -> [N, 16]: the log of cell_probabilities, exact far from the mass too (in
+        float, a Gaussian's integral over a cell 10 sigma away is 0)."""
+        z = (self.edges[None, :] - mass[:, None]) / self.sigma()
+        a, b = z[:, :-1], z[:, 1:]
+        # Phi(b) - Phi(a) = Phi(-a) - Phi(-b): take the lower tail, where log_ndtr is exact
+        upper = a > 0
+        lo, hi = torch.where(upper, -b, a), torch.where(upper, -a, b)
+        log_lo, log_hi = torch.special.log_ndtr(lo), torch.special.log_ndtr(hi)
+        return log_hi + torch.log1p(-torch.exp((log_lo - log_hi).clamp(max=-1e-7)))
+
+    def log_mass_cells(self, masses, log_weights):
+        """mass_cells in log space, for training: where the readout's masses are far from every
+        cell (a new model's clusters weigh their particles by b^2 and start light), the cells'
+        probabilities vanish under mass_cells' floor of 1e-7 and with them the gradient that
+        would move the masses; here it stays."""
+        n = masses.shape[0]
+        lp = self.log_cell_probabilities(masses.reshape(-1)).reshape(n, 3, 2, N_CELLS)
+        outer = (lp[:, :, 0, :, None] + lp[:, :, 1, None, :]).flatten(2)  # [N, 3, 256]
+        ordered = torch.logsumexp(log_weights[:, :, None] + outer, dim=1)  # [N, 256]
+        cells = torch.logsumexp(ordered[:, :, None] + torch.log(self.pairs)[None], dim=1)  # [N, 136]
+        return cells - torch.logsumexp(cells, dim=1, keepdim=True)
+
     def mass_cells(self, masses, log_weights):
         """[N, 3, 2] pair masses and [N, 3] pairing log weights -> log p of the 136 classes."""
+        if self.training and self.log_space_cells:
+            return self.log_mass_cells(masses, log_weights)
         n = masses.shape[0]
         p = self.cell_probabilities(masses.reshape(-1)).reshape(n, 3, 2, N_CELLS)
         outer = (p[:, :, 0, :, None] * p[:, :, 1, None, :]).flatten(2)  # [N, 3, 256]

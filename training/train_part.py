@@ -319,7 +319,7 @@ def train(args):
         # TF32 products: the float32 model's numbers, at tensor-core speed
         torch.backends.cuda.matmul.allow_tf32 = True
         torch.backends.cudnn.allow_tf32 = True
-    model = MassParT().to(device)
+    model = MassParT(log_space_cells=args.log_space_cells).to(device)
     ema = MassParT().to(device)
     opt = optimizer(model, args.lr)
     step, events = 0, 0
@@ -353,6 +353,7 @@ def train(args):
     run = {"run_started": time.strftime("%Y-%m-%dT%H:%M:%S"), "seed": args.seed, "data": [Path(f).name for f in data.files],
            "data_events": data.n_train + len(data.val["truth_label"]), "data_fingerprint": data.fingerprint,
            "init_from": args.init_from and Path(args.init_from).name, "particle_weight": args.particle_weight,
+           "log_space_cells": args.log_space_cells,
            "threads": args.threads, "device": device_name(device),
            "pair_embed": "pair_embed.c" if device.type == "cpu" else "weaver", **provenance()}
     train_step = TrainingStep(model, ema, opt, args.particle_weight, args.ema_decay)
@@ -434,6 +435,8 @@ def main():
     ap.add_argument("--ema-decay", type=float, default=0.999)
     ap.add_argument("--particle-weight", type=float, default=1.0, help="weight of the particle loss (0: the event label alone)")
     ap.add_argument("--max-cell-weight", type=float, default=20.0)
+    ap.add_argument("--log-space-cells", action="store_true",
+                    help="the mass likelihood in log space in training (part_mass_net.MassParT.log_mass_cells)")
     ap.add_argument("--validate-minutes", type=float, default=10.0)
     ap.add_argument("--checkpoint-minutes", type=float, default=10.0)
     ap.add_argument("--threads", type=int, default=1, help="CPU threads of torch")
