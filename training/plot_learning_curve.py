@@ -6,7 +6,12 @@ the training data (its files or, since 2026-12-22, its events' fingerprint, dash
 held-out events change with them) are marked.
 
     .venv/bin/python training/plot_learning_curve.py models/part_toy_seed1.log.jsonl \
-        models/part_toy_seed2.log.jsonl --out models/part_toy_learning_curve.png
+        models/part_toy_seed2.log.jsonl --out models/part_toy_learning_curve.png \
+        --table 64000,250000,1000000,4000000
+
+`--table` also prints, per log, the validation nearest to each of those numbers of events
+seen as a Markdown table (the issue's learning-curve points; a point with no validation
+within 10 % of it is "not reached").
 """
 
 import argparse
@@ -29,15 +34,43 @@ PANELS = [
 ]
 
 
+TABLE = [
+    ("val_mass_half68_gev", "resolution (GeV)", "{:.1f}"),
+    ("val_mass_median_shift_gev", "median shift (GeV)", "{:+.1f}"),
+    ("val_boson_accuracy_signal", "boson head", "{:.3f}"),
+    ("val_auc_d_signal_vs_qcd", "AUC vs QCD", "{:.4f}"),
+    ("val_auc_d_signal_vs_other", "AUC vs ttbar + other", "{:.4f}"),
+    ("val_nll", "138-class NLL", "{:.3f}"),
+]
+
+
+def print_table(name, lines, points):
+    """The validation line nearest to each of `points` events seen, as Markdown rows."""
+    print(f"\n{name}\n")
+    print("| events seen (nearest validation) | " + " | ".join(t for _, t, _ in TABLE) + " |")
+    print("|---" * (len(TABLE) + 1) + "|")
+    validations = [line for line in lines if "val_nll" in line]
+    for point in points:
+        line = min(validations, key=lambda v: abs(v["events_seen"] - point))
+        if abs(line["events_seen"] - point) > 0.1 * point:
+            print(f"| {point:,}: not reached (last validation at {validations[-1]['events_seen']:,}) |")
+            continue
+        cells = [fmt.format(line[key]) if key in line else "—" for key, _, fmt in TABLE]
+        print(f"| {point:,} ({line['events_seen']:,}) | " + " | ".join(cells) + " |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("logs", nargs="+")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--table", help="comma-separated numbers of events seen")
     args = ap.parse_args()
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
     for log in args.logs:
         lines = [json.loads(line) for line in Path(log).read_text().splitlines() if line.strip()]
         name = Path(log).name.split(".")[0]
+        if args.table:
+            print_table(name, lines, [int(p) for p in args.table.split(",")])
         for ax, (key, title) in zip(axes.flat, PANELS):
             pts = [(line["events_seen"], line[key]) for line in lines if key in line]
             if pts:
