@@ -50,6 +50,9 @@ def print_table(name, lines, points):
     print("| events seen (nearest validation) | " + " | ".join(t for _, t, _ in TABLE) + " |")
     print("|---" * (len(TABLE) + 1) + "|")
     validations = [line for line in lines if "val_nll" in line]
+    if not validations:
+        print("| no validation in this log |")
+        return
     for point in points:
         line = min(validations, key=lambda v: abs(v["events_seen"] - point))
         if abs(line["events_seen"] - point) > 0.1 * point:
