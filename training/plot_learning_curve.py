@@ -11,7 +11,7 @@ held-out events change with them) are marked.
 
 `--table` also prints, per log, the validation nearest to each of those numbers of events
 seen as a Markdown table (the issue's learning-curve points; a point with no validation
-within 10 % of it is "not reached").
+within 10 % of it says so, and whether the run got that far).
 """
 
 import argparse
@@ -56,7 +56,9 @@ def print_table(name, lines, points):
     for point in points:
         line = min(validations, key=lambda v: abs(v["events_seen"] - point))
         if abs(line["events_seen"] - point) > 0.1 * point:
-            print(f"| {point:,}: not reached (last validation at {validations[-1]['events_seen']:,}) |")
+            reached = validations[-1]["events_seen"] >= point
+            why = f"nearest validation at {line['events_seen']:,}" if reached else f"not reached: last validation at {validations[-1]['events_seen']:,}"
+            print(f"| {point:,}: no validation within 10 % ({why}) |")
             continue
         cells = [fmt.format(line[key]) if key in line else "—" for key, _, fmt in TABLE]
         print(f"| {point:,} ({line['events_seen']:,}) | " + " | ".join(cells) + " |")
