@@ -18,7 +18,10 @@ weaver's `ParticleTransformer` (the toy size of export_part.TOY) is the backbone
   the readout is the pairings' weighted sum, normalised over the 136;
 - in training only, a parton head: for two particles, the probability that they come from the
   same quark (a logistic function of the distance between their embeddings), an auxiliary
-  target for the backbone.
+  target for the backbone;
+- outside training, the pair features and the readout take their differences of nearly equal
+  numbers in float64 (`use_stable_pair_features`, `clusters`), so that torch, onnxruntime and
+  tract compute the same function of the float32 inputs.
 
 The exported model keeps the paper's contract: inputs pf_features [N, 19, n_pf],
 pf_vectors [N, 4, n_pf], pf_mask [N, 1, n_pf], output softmax [N, 138] =
@@ -96,6 +99,81 @@ def channels_last_pair_mlp(pair_embed):
     pair_embed._embed_pairs = embed_pairs
 
 
+def use_stable_pair_features(pair_embed):
+    """Makes a weaver `PairEmbed` with the four symmetric 'pp' pair features (ln kT, ln z,
+    ln Delta R, ln m^2 of each particle pair) compute them, outside training, by
+    `stable_pair_features`: the same functions of the inputs, rounded so that every runtime
+    gets the same numbers. Training keeps its own pass (training/pair_embed.c on a CPU,
+    weaver's code elsewhere): the difference is float32 rounding.
+
+    Why: ln m^2 and ln Delta R of a nearly collinear pair are logs of differences of nearly
+    equal float32 numbers (E^2 - |p|^2, and rapidities and azimuths a unit in the last place
+    apart): on pairs 1e-4 apart in eta and phi weaver's float32 code is 0.087 off in ln Delta R
+    and 12 in ln m^2 against the same code in float64, and two runtimes that order the same
+    float32 arithmetic differently get different numbers (models/README.md "Inputs without
+    cancellation")."""
+    if not (pair_embed.is_symmetric and not pair_embed.remove_self_pair and pair_embed.pairwise_lv_dim == 4
+            and pair_embed.pairwise_input_dim == 0):
+        raise ValueError("stable pair features are the four symmetric 'pp' features with self pairs")
+    training_forward = pair_embed.forward
+
+    def forward(x, uu=None, mask=None):
+        if pair_embed.training:
+            return training_forward(x, uu=uu, mask=mask)
+        batch, _, n = x.shape
+        i, j = pair_embed.tril_indices_fn(n, n, offset=0, device=x.device)
+        k = particle_kinematics(x)
+        features = stable_pair_features([t[:, :, i] for t in k], [t[:, :, j] for t in k])
+        # weaver's MLP itself: `_embed_pairs` may be channels_last_pair_mlp's, made for one
+        # row of pairs (training), not for [N, 4, pairs]
+        elements = pair_embed.embed(features)
+        y = elements.new_zeros(batch, pair_embed.out_dim, n, n)
+        y[:, :, i, j] = elements
+        y[:, :, j, i] = elements
+        return y
+
+    pair_embed.forward = forward
+
+
+def particle_kinematics(v):
+    """Four-vectors [N, 4, P] (px, py, pz, E; float32) -> the tensors `stable_pair_features`
+    reads of each particle: the four-vector and weaver's rapidity 0.5 ln(1 + 2 pz / (E - pz))
+    in float64, pT in the inputs' type and the unit transverse direction (ux, uy) in float64;
+    a particle of pT 0 (padding) points along x, as weaver's atan2(0, 0) = 0 makes it."""
+    dtype, v = v.dtype, v.double()
+    px, py, pz, energy = v.split((1, 1, 1, 1), dim=1)
+    pt = (px**2 + py**2).sqrt()
+    rapidity = 0.5 * torch.log(1 + (2 * pz) / (energy - pz).clamp(min=1e-20))
+    moving = pt > 0
+    safe = pt.clamp(min=1e-300)
+    direction = torch.cat([torch.where(moving, px / safe, torch.ones_like(px)), torch.where(moving, py / safe, torch.zeros_like(py))], dim=1)
+    return v, pt.to(dtype), rapidity, direction
+
+
+def stable_pair_features(ki, kj, eps=1e-8):
+    """weaver's `pairwise_lv_fts_pp` with four outputs, [N, 4, pairs] in the type of pT, from the
+    `particle_kinematics` of each pair's two particles. The differences of nearly equal numbers
+    are taken in float64: m^2 = (E_i + E_j)^2 - |p_i + p_j|^2, the rapidity difference, and
+    Delta phi = 2 atan(|u_i - u_j| / |u_i + u_j|) from the transverse directions instead of a
+    difference of two atan2; what follows (the atan, Delta R, kT, z and the logs) is well
+    conditioned and runs in the type of pT, float32 (onnxruntime has no float64 Atan)."""
+    (vi, pti, rapi, ui), (vj, ptj, rapj, uj) = ki, kj
+    minkowski = torch.tensor([-1.0, -1.0, -1.0, 1.0], dtype=vi.dtype, device=vi.device).view(1, 4, *[1] * (vi.dim() - 2))
+    m2 = ((vi + vj) ** 2 * minkowski).sum(dim=1, keepdim=True)
+    chord2 = ((ui - uj) ** 2).sum(dim=1, keepdim=True)
+    across2 = ((ui + uj) ** 2).sum(dim=1, keepdim=True)
+    half_tan = (chord2 / across2.clamp(min=1e-60)).sqrt()
+    m2, drap, half_tan = (t.to(pti.dtype) for t in (m2, rapi - rapj, half_tan))
+    dphi = 2.0 * torch.atan(half_tan)
+    delta = (drap**2 + dphi**2).sqrt()
+    ptmin = torch.minimum(pti, ptj)
+    lnkt = torch.log((ptmin * delta).clamp(min=eps))
+    lnz = torch.log((ptmin / (pti + ptj).clamp(min=eps)).clamp(min=eps))
+    lndelta = torch.log(delta.clamp(min=eps))
+    lnm2 = torch.log(m2.clamp(min=eps))
+    return torch.cat([lnkt, lnz, lndelta, lnm2], dim=1)
+
+
 def angles(px, py, pz):
     """pT (clamped away from 0), eta = asinh(pz / pT) and the unit transverse direction
     [..., 2] (cos phi, sin phi): no atan2 in the exported graph; the clamps keep zero-padded
@@ -130,6 +208,7 @@ class MassParT(nn.Module):
             channels_last_pair_mlp(self.part.pair_embed)  # eval mode and GPUs
             if fused_pairs:
                 use_fused_pair_embed(self.part.pair_embed)  # training on a CPU
+        use_stable_pair_features(self.part.pair_embed)  # inference, validation and the export
         embed = TOY["embed_dims"][-1]
         self.head_norm = nn.LayerNorm(embed)
         self.boson_head = nn.Linear(embed, 1)
@@ -178,14 +257,23 @@ class MassParT(nn.Module):
         return self.boson_head(x)[..., 0], pair
 
     def clusters(self, boson_logits, vectors, mask):
-        """The four clusters' four-vectors [N, 4, 4] ((px, py, pz, E) per cluster) and each
-        particle's weights in them [N, P, 4]."""
+        """The four clusters' four-vectors [N, 4, 4] ((px, py, pz, E) per cluster, float64) and
+        each particle's weights in them [N, P, 4].
+
+        The distances and the clusters' sums are taken in float64 and only then rounded: eta =
+        ln((p + pz) / pT) of a backward particle and 1 - cos(Delta phi) of a near one are
+        differences of nearly equal numbers, and the pairings take E^2 - |p|^2 of the clusters'
+        sums, which for a pair of a few GeV made of particles of hundreds is a difference of
+        nearly equal squares. In float32 each depended on the order of the arithmetic, which
+        differs between runtimes: torch and onnxruntime differed by up to 1.8e-4 on such
+        events, in the lowest mass cells (models/README.md "Inputs without cancellation")."""
+        dtype = vectors.dtype
         boson = torch.sigmoid(boson_logits) * mask[:, 0]  # [N, P]
-        pt, eta, direction = angles(vectors[:, 0], vectors[:, 1], vectors[:, 2])
+        pt, eta, direction = angles(vectors[:, 0].double(), vectors[:, 1].double(), vectors[:, 2].double())
         cos_dphi = torch.bmm(direction, direction.transpose(1, 2))
         # clamped: a particle's distance to itself is rounding noise of either sign
-        dr2 = ((eta[:, :, None] - eta[:, None, :]) ** 2 + 2.0 * (1.0 - cos_dphi)).clamp(min=0.0)  # [N, P, P]
-        score = boson * pt
+        dr2 = ((eta[:, :, None] - eta[:, None, :]) ** 2 + 2.0 * (1.0 - cos_dphi)).clamp(min=0.0).to(dtype)  # [N, P, P]
+        score = boson * pt.to(dtype)
         slots = torch.arange(score.shape[1], device=score.device)
         anchor_logits = []
         for _ in range(N_CLUSTERS):
@@ -199,7 +287,7 @@ class MassParT(nn.Module):
             # a chosen anchor scores exactly 0, not 1 - exp(-noise)
             score = score * (1.0 - anchor) * (1.0 - torch.exp(-d2 / (2.0 * ANCHOR_RADIUS**2)))
         w = torch.softmax(torch.stack(anchor_logits, dim=2), dim=2) * (boson**2)[:, :, None]  # [N, P, 4]
-        return torch.bmm(vectors, w).transpose(1, 2), w
+        return torch.bmm(vectors.double(), w.double()).transpose(1, 2), w
 
     def pairings(self, clusters):
         """Per pairing, the two pair masses [N, 3, 2] and the pairings' log weights [N, 3]."""
@@ -213,7 +301,8 @@ class MassParT(nn.Module):
             drs.append(torch.stack([
                 (eta_c[:, i] - eta_c[:, j]) ** 2 + 2.0 * (1.0 - (dir_c[:, i] * dir_c[:, j]).sum(-1)) for i, j in pair
             ], dim=1))
-        m, pt, dr2 = torch.stack(masses, dim=1), torch.stack(pts, dim=1), torch.stack(drs, dim=1)  # [N, 3, 2]
+        dtype = self.raw_sigma.dtype
+        m, pt, dr2 = (torch.stack(v, dim=1).to(dtype) for v in (masses, pts, drs))  # [N, 3, 2]
         first_lo = m[..., 0] <= m[..., 1]
         lo, hi = torch.minimum(m[..., 0], m[..., 1]), torch.maximum(m[..., 0], m[..., 1])
         ordered = [torch.where(first_lo, v[..., 0], v[..., 1]) for v in (pt, dr2)] + [

@@ -13,8 +13,8 @@ Stages (`--stages`, default train,export):
   data files, commit and versions).
 - export: the moving average of the weights, `ExportedMassParT` around an inference-mode
   model, opset 14, the legacy exporter, inputs pf_features / pf_vectors / pf_mask (dynamic N,
-  n_pf), output softmax [N, 138]; checks torch against onnxruntime at n_pf 128 and 40 on the
-  first 16 events of every h1h2 test file in --data.
+  n_pf), output softmax [N, 138]; checks torch against onnxruntime (at most 1e-5 apart) at
+  n_pf 128 and 40 on the first 400 events of every test file in --data.
 
 The data are the .npz files of training/part_tensors.py (from training/make_part_data.sh):
 train_*.npz in --data. The learning rate warms up over the first 200 steps and then stays
@@ -391,6 +391,10 @@ def train(args):
     print(f"saved {ckpt.path}: step {step}, {events} events seen")
 
 
+# Events of each test file that the export is checked on.
+EXPORT_CHECK_EVENTS = 400
+
+
 def export(args):
     import numpy as np
     import onnxruntime as ort
@@ -410,21 +414,25 @@ def export(args):
     torch.manual_seed(0)
     export_onnx(model, out, 19)
     sess = ort.InferenceSession(str(out), providers=["CPUExecutionProvider"])
-    # The first 16 events of every h1h2 test file in the data (each file once, however many
-    # links name it), so that the check does not depend on which file sorts first.
-    tests = sorted({Path(p).resolve() for p in glob.glob(f"{args.data}/test*h1h2*.npz")})
+    # The first EXPORT_CHECK_EVENTS events of every test file in the data (each file once,
+    # however many links name it), at two lengths, in batches: the hardest events are rare
+    # (one in a few hundred came near the limit before the readout's inputs were computed
+    # without cancellation, models/README.md "Inputs without cancellation").
+    tests = sorted({Path(p).resolve() for p in glob.glob(f"{args.data}/test*.npz")})
     if not tests:
-        sys.exit(f"no test*h1h2*.npz in {args.data} to check the export on")
+        sys.exit(f"no test*.npz in {args.data} to check the export on")
     worst = 0.0
     for test in tests:
         with np.load(test) as z:
-            feed = {k: z[k][:16] for k in ("pf_features", "pf_vectors", "pf_mask")}
+            feed = {k: z[k][:EXPORT_CHECK_EVENTS] for k in ("pf_features", "pf_vectors", "pf_mask")}
         for n_pf in (128, 40):
-            f = {k: np.ascontiguousarray(v[:, :, :n_pf]) for k, v in feed.items()}
-            with torch.no_grad():
-                ref = model(*[torch.from_numpy(f[k]) for k in ("pf_features", "pf_vectors", "pf_mask")]).numpy()
-            diff = float(np.abs(ref - sess.run(["softmax"], f)[0]).max())
-            print(f"{test}: {n_pf} particles: torch vs onnxruntime max abs {diff:.2e}")
+            diff = 0.0
+            for start in range(0, len(feed["pf_mask"]), 100):
+                f = {k: np.ascontiguousarray(v[start:start + 100, :, :n_pf]) for k, v in feed.items()}
+                with torch.no_grad():
+                    ref = model(*[torch.from_numpy(f[k]) for k in ("pf_features", "pf_vectors", "pf_mask")]).numpy()
+                diff = max(diff, float(np.abs(ref - sess.run(["softmax"], f)[0]).max()))
+            print(f"{test}: {len(feed['pf_mask'])} events, {n_pf} particles: torch vs onnxruntime max abs {diff:.2e}")
             worst = max(worst, diff)
     print(f"wrote {out}: {out.stat().st_size} bytes, {state['events_seen']} events seen; torch vs onnxruntime max abs {worst:.2e}")
     if worst > 1e-5:
