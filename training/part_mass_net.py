@@ -174,6 +174,23 @@ def stable_pair_features(ki, kj, eps=1e-8):
     return torch.cat([lnkt, lnz, lndelta, lnm2], dim=1)
 
 
+def normal_cdf(x):
+    """The standard normal distribution function, to 1.2e-7 of itself in the lower tail too
+    (in float64): Phi(x) = erfc(-x / sqrt 2) / 2 with Numerical Recipes' erfc (2nd ed.,
+    section 6.2, `erfcc`), in the graph's own arithmetic. Why: ONNX has Erf but no Erfc, and
+    0.5 (1 + erf(x)) in float32 keeps no digit of Phi below about 1e-7; a readout mass 60 GeV
+    above the grid made the upper cells' probabilities differences of such values, and torch
+    and onnxruntime then differed by up to 1.8e-4 (models/README.md "Inputs without
+    cancellation")."""
+    z = x.abs() / math.sqrt(2.0)
+    t = 1.0 / (1.0 + 0.5 * z)
+    poly = 0.17087277
+    for c in (-0.82215223, 1.48851587, -1.13520398, 0.27886807, -0.18628806, 0.09678418, 0.37409196, 1.00002368):
+        poly = c + t * poly
+    tail = 0.5 * t * torch.exp(-z * z - 1.26551223 + t * poly)
+    return torch.where(x < 0, tail, 1.0 - tail)
+
+
 def angles(px, py, pz):
     """pT (clamped away from 0), eta = asinh(pz / pT) and the unit transverse direction
     [..., 2] (cos phi, sin phi): no atan2 in the exported graph; the clamps keep zero-padded
@@ -237,10 +254,16 @@ class MassParT(nn.Module):
         return self.min_sigma + nn.functional.softplus(self.raw_sigma)
 
     def cell_probabilities(self, mass):
-        """[N] masses -> [N, 16]: a Gaussian of width `sigma` integrated over each cell."""
-        z = (self.edges[None, :] - mass[:, None]) / (self.sigma() * math.sqrt(2.0))
-        cdf = 0.5 * (1.0 + torch.erf(z))
-        return cdf[:, 1:] - cdf[:, :-1]
+        """[N] masses -> [N, 16]: a Gaussian of width `sigma` integrated over each cell, as
+        Phi(b) - Phi(a) = Phi(-a) - Phi(-b) from the lower tail where the cell lies above the
+        mass, so that a cell far from the mass is a difference of two small tails, not of two
+        numbers near 1 (as in log_cell_probabilities)."""
+        z = (self.edges[None, :] - mass[:, None]) / self.sigma()
+        a, b = z[:, :-1], z[:, 1:]
+        upper = a > 0
+        lo, hi = torch.where(upper, -b, a), torch.where(upper, -a, b)
+        # in float64: in float32 the exponent's rounding alone costs 5e-6 of Phi at -6
+        return (normal_cdf(hi.double()) - normal_cdf(lo.double())).to(mass.dtype)
 
     def heads(self, x):
         """Particle embeddings [N, P, E] -> boson logits [N, P] and, in training, same-quark
