@@ -253,6 +253,12 @@ class MassParT(nn.Module):
     def sigma(self):
         return self.min_sigma + nn.functional.softplus(self.raw_sigma)
 
+    def exact_dtype(self, x):
+        """float64 outside training, where every runtime must compute the same numbers (the
+        readout's differences of nearly equal numbers, see `clusters`); in training the type of
+        `x`: float32 rounding is noise to a gradient, and float64 cost 10 % of a step."""
+        return x.dtype if self.training else torch.float64
+
     def cell_probabilities(self, mass):
         """[N] masses -> [N, 16]: a Gaussian of width `sigma` integrated over each cell, as
         Phi(b) - Phi(a) = Phi(-a) - Phi(-b) from the lower tail where the cell lies above the
@@ -262,8 +268,10 @@ class MassParT(nn.Module):
         a, b = z[:, :-1], z[:, 1:]
         upper = a > 0
         lo, hi = torch.where(upper, -b, a), torch.where(upper, -a, b)
-        # in float64: in float32 the exponent's rounding alone costs 5e-6 of Phi at -6
-        return (normal_cdf(hi.double()) - normal_cdf(lo.double())).to(mass.dtype)
+        # in float64 (outside training): in float32 the exponent's rounding alone costs 5e-6
+        # of Phi at -6
+        wide = self.exact_dtype(mass)
+        return (normal_cdf(hi.to(wide)) - normal_cdf(lo.to(wide))).to(mass.dtype)
 
     def heads(self, x):
         """Particle embeddings [N, P, E] -> boson logits [N, P] and, in training, same-quark
@@ -280,19 +288,20 @@ class MassParT(nn.Module):
         return self.boson_head(x)[..., 0], pair
 
     def clusters(self, boson_logits, vectors, mask):
-        """The four clusters' four-vectors [N, 4, 4] ((px, py, pz, E) per cluster, float64) and
-        each particle's weights in them [N, P, 4].
+        """The four clusters' four-vectors [N, 4, 4] ((px, py, pz, E) per cluster, in
+        `exact_dtype`) and each particle's weights in them [N, P, 4].
 
-        The distances and the clusters' sums are taken in float64 and only then rounded: eta =
-        ln((p + pz) / pT) of a backward particle and 1 - cos(Delta phi) of a near one are
-        differences of nearly equal numbers, and the pairings take E^2 - |p|^2 of the clusters'
-        sums, which for a pair of a few GeV made of particles of hundreds is a difference of
-        nearly equal squares. In float32 each depended on the order of the arithmetic, which
+        Outside training the distances and the clusters' sums are taken in float64 and only
+        then rounded: eta = ln((p + pz) / pT) of a backward particle and 1 - cos(Delta phi) of
+        a near one are differences of nearly equal numbers, and the pairings take E^2 - |p|^2
+        of the clusters' sums, which for a pair of a few GeV made of particles of hundreds is a
+        difference of nearly equal squares. In float32 each depended on the order of the arithmetic, which
         differs between runtimes: torch and onnxruntime differed by up to 1.8e-4 on such
         events, in the lowest mass cells (models/README.md "Inputs without cancellation")."""
         dtype = vectors.dtype
         boson = torch.sigmoid(boson_logits) * mask[:, 0]  # [N, P]
-        pt, eta, direction = angles(vectors[:, 0].double(), vectors[:, 1].double(), vectors[:, 2].double())
+        wide = self.exact_dtype(vectors)
+        pt, eta, direction = angles(*(vectors[:, k].to(wide) for k in range(3)))
         cos_dphi = torch.bmm(direction, direction.transpose(1, 2))
         # clamped: a particle's distance to itself is rounding noise of either sign
         dr2 = ((eta[:, :, None] - eta[:, None, :]) ** 2 + 2.0 * (1.0 - cos_dphi)).clamp(min=0.0).to(dtype)  # [N, P, P]
@@ -310,7 +319,7 @@ class MassParT(nn.Module):
             # a chosen anchor scores exactly 0, not 1 - exp(-noise)
             score = score * (1.0 - anchor) * (1.0 - torch.exp(-d2 / (2.0 * ANCHOR_RADIUS**2)))
         w = torch.softmax(torch.stack(anchor_logits, dim=2), dim=2) * (boson**2)[:, :, None]  # [N, P, 4]
-        return torch.bmm(vectors.double(), w.double()).transpose(1, 2), w
+        return torch.bmm(vectors.to(wide), w.to(wide)).transpose(1, 2), w
 
     def pairings(self, clusters):
         """Per pairing, the two pair masses [N, 3, 2] and the pairings' log weights [N, 3]."""
