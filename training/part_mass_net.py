@@ -19,9 +19,10 @@ weaver's `ParticleTransformer` (the toy size of export_part.TOY) is the backbone
 - in training only, a parton head: for two particles, the probability that they come from the
   same quark (a logistic function of the distance between their embeddings), an auxiliary
   target for the backbone;
-- outside training, the pair features and the readout take their differences of nearly equal
-  numbers in float64 (`use_stable_pair_features`, `clusters`), so that torch, onnxruntime and
-  tract compute the same function of the float32 inputs.
+- outside training, the pair features and the readout (its distances, cluster sums and cell
+  probabilities) take their differences of nearly equal numbers in float64
+  (`use_stable_pair_features`, `MassParT.exact_dtype`), so that torch, onnxruntime and tract
+  compute the same function of the float32 inputs.
 
 The exported model keeps the paper's contract: inputs pf_features [N, 19, n_pf],
 pf_vectors [N, 4, n_pf], pf_mask [N, 1, n_pf], output softmax [N, 138] =
@@ -120,6 +121,9 @@ def use_stable_pair_features(pair_embed):
     def forward(x, uu=None, mask=None):
         if pair_embed.training:
             return training_forward(x, uu=uu, mask=mask)
+        # weaver's dense symmetric path, with the per-particle part of the features taken
+        # once per particle before the pairs are gathered (weaver gathers the four-vectors and
+        # hands pairs to `pairwise_lv_fts`, which would repeat it per pair in float64)
         batch, _, n = x.shape
         i, j = pair_embed.tril_indices_fn(n, n, offset=0, device=x.device)
         k = particle_kinematics(x)
@@ -295,9 +299,9 @@ class MassParT(nn.Module):
         then rounded: eta = ln((p + pz) / pT) of a backward particle and 1 - cos(Delta phi) of
         a near one are differences of nearly equal numbers, and the pairings take E^2 - |p|^2
         of the clusters' sums, which for a pair of a few GeV made of particles of hundreds is a
-        difference of nearly equal squares. In float32 each depended on the order of the arithmetic, which
-        differs between runtimes: torch and onnxruntime differed by up to 1.8e-4 on such
-        events, in the lowest mass cells (models/README.md "Inputs without cancellation")."""
+        difference of nearly equal squares. In float32 each depended on the order of the
+        arithmetic, which differs between runtimes: torch and onnxruntime differed by up to
+        1.8e-4 on such events (models/README.md "Inputs without cancellation")."""
         dtype = vectors.dtype
         boson = torch.sigmoid(boson_logits) * mask[:, 0]  # [N, P]
         wide = self.exact_dtype(vectors)

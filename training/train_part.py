@@ -391,8 +391,9 @@ def train(args):
     print(f"saved {ckpt.path}: step {step}, {events} events seen")
 
 
-# Events of each test file that the export is checked on.
+# Events of each test file that the export is checked on, and per model call.
 EXPORT_CHECK_EVENTS = 400
+EXPORT_CHECK_BATCH = 100
 
 
 def export(args):
@@ -427,8 +428,8 @@ def export(args):
             feed = {k: z[k][:EXPORT_CHECK_EVENTS] for k in ("pf_features", "pf_vectors", "pf_mask")}
         for n_pf in (128, 40):
             diff = 0.0
-            for start in range(0, len(feed["pf_mask"]), 100):
-                f = {k: np.ascontiguousarray(v[start:start + 100, :, :n_pf]) for k, v in feed.items()}
+            for start in range(0, len(feed["pf_mask"]), EXPORT_CHECK_BATCH):
+                f = {k: np.ascontiguousarray(v[start:start + EXPORT_CHECK_BATCH, :, :n_pf]) for k, v in feed.items()}
                 with torch.no_grad():
                     ref = model(*[torch.from_numpy(f[k]) for k in ("pf_features", "pf_vectors", "pf_mask")]).numpy()
                 diff = max(diff, float(np.abs(ref - sess.run(["softmax"], f)[0]).max()))
