@@ -17,6 +17,12 @@ use datafusion::prelude::{Expr, ParquetReadOptions, SessionConfig, SessionContex
 use std::path::PathBuf;
 use std::sync::Arc;
 
+/// Stack of the threads that plan and run a query. DataFusion's passes recurse once per level
+/// of an expression, and its planning crates are built at opt-level 0 (Cargo.toml), whose
+/// frames are large: a WHERE of 2 000 ANDed terms overflowed the main thread's 8 MB. The
+/// pages are only touched as deep as a query goes.
+const QUERY_STACK_BYTES: usize = 256 << 20;
+
 /// The columns the `events` view adds to every sample's own.
 pub const ADDED_COLUMNS: [&str; 3] = ["process", "is_signal", "weight"];
 
@@ -53,6 +59,7 @@ impl Catalog {
         };
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(threads)
+            .thread_stack_size(QUERY_STACK_BYTES)
             .build()
             .map_err(|e| YieldsError::Output(format!("cannot start the query runtime: {e}")))?;
         let config = SessionConfig::new().with_target_partitions(threads);
@@ -154,11 +161,27 @@ impl Catalog {
             query: name.to_string(),
             message: e.to_string(),
         };
-        self.runtime.block_on(async {
-            let df = self.ctx.sql(query).await.map_err(fail)?;
-            let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
-            let batches = df.collect().await.map_err(fail)?;
-            Ok(QueryResult { schema, batches })
+        let run = || {
+            self.runtime.block_on(async {
+                let df = self.ctx.sql(query).await.map_err(fail)?;
+                let schema: SchemaRef = Arc::new(df.schema().as_arrow().clone());
+                let batches = df.collect().await.map_err(fail)?;
+                Ok(QueryResult { schema, batches })
+            })
+        };
+        // Planned on a thread of its own, whose stack does not depend on the caller's.
+        std::thread::scope(|scope| {
+            let planner = std::thread::Builder::new()
+                .name("hh4b-query".into())
+                .stack_size(QUERY_STACK_BYTES)
+                .spawn_scoped(scope, run)
+                .map_err(|e| YieldsError::Query {
+                    query: name.to_string(),
+                    message: format!("cannot start the query's thread: {e}"),
+                })?;
+            planner
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
         })
     }
 

@@ -166,6 +166,26 @@ fn roc_curves_of_two_strategies() {
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 }
 
+/// DataFusion's planning crates are built at opt-level 0 (Cargo.toml), whose frames are large:
+/// a WHERE of 400 ANDed terms overflowed the main thread's 8 MB until DataFusion's
+/// `recursive_protection` was on, and one of 2 000 until queries ran on a thread of their own
+/// (`Catalog::sql`); a test thread has 2 MB.
+#[test]
+fn a_where_of_two_thousand_terms_plans_and_runs() {
+    let c = catalog();
+    let every = csv(&c, "SELECT COUNT(*) AS n FROM events");
+    let terms: Vec<String> = (0..2000).map(|k| format!("m1 > -{k}")).collect();
+    let long = csv(
+        &c,
+        &format!(
+            "SELECT COUNT(*) AS n FROM events WHERE {}",
+            terms.join(" AND ")
+        ),
+    );
+    assert_eq!(long, every);
+    assert_ne!(every, "n\n0\n");
+}
+
 #[test]
 fn bad_inputs_name_what_is_wrong() {
     let mut c = Catalog::new(1).unwrap();
